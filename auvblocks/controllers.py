@@ -1,0 +1,148 @@
+"""Control laws: the model-based PID (Eqs. 3-4) and the saturation-aware law (Eq. 30)."""
+
+# ruff: noqa: N803, N806
+
+from __future__ import annotations
+
+import control as ct
+import numpy as np
+from numpy.typing import NDArray
+
+from . import gnc
+from ._checks import choice
+from .params import Gains, Vehicle
+from .plant import CORIOLIS_OPTIONS, coriolis_matrix
+from .signals import DOF, ETA, ETA_D, ETA_D_DDOT, ETA_D_DOT, NU, OUTPUTS, RATES, TAUC
+
+__all__ = ["pid_law", "saturation_sum", "saturation_compensation", "saturation_aware_law",
+           "model_based_pid", "saturation_aware_pid", "CONTROLLERS"]
+
+CONTROLLERS = ("baseline", "proposed")
+_DELTA_HAT = tuple(f"Delta_hat_{d}" for d in DOF)
+
+
+def pid_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, Delta_hat, vehicle: Vehicle, gains: Gains,
+            coriolis: str = "zero"):
+    """Model-based PID of Eq. 3 (Fossen's design, with the estimate of Eq. 4).
+
+    eta_t = eta - eta_d, eta_t_dot = J nu - eta_d_dot,
+    eta_r_dot = eta_d_dot - Lambda eta_t, nu_r = J^-1 eta_r_dot,
+    nu_r_dot = (d/dt J^-1) eta_r_dot + J^-1 (eta_d_ddot - Lambda eta_t_dot),
+    s = eta_t_dot + Lambda eta_t,
+
+    tau_c = M nu_r_dot + C(nu) nu_r + D(nu) nu_r - J^T (Kp eta_t + Kd s + Delta_hat).
+
+    Returns
+    -------
+    tau_c : (6,) array
+        Commanded generalised force [N, N m].
+    s : (6,) array
+        Augmented velocity error (inertial frame) [m/s, rad/s].
+    """
+    Jm = gnc.J(eta)
+    Ji = gnc.J_inv(eta)
+    Jid = gnc.J_inv_dot(eta, nu)
+    lam = gains.Lambda
+    eta_t = eta - eta_d
+    eta_t_dot = Jm @ nu - eta_d_dot
+    eta_r_dot = eta_d_dot - lam * eta_t
+    nu_r = Ji @ eta_r_dot
+    nu_r_dot = Jid @ eta_r_dot + Ji @ (eta_d_ddot - lam * eta_t_dot)
+    s = eta_t_dot + lam * eta_t
+    C = coriolis_matrix(vehicle, nu, coriolis)
+    tau_c = (vehicle.M @ nu_r_dot + C @ nu_r + vehicle.damping(nu) @ nu_r
+             - Jm.T @ (gains.Kp * eta_t + gains.Kd * s + Delta_hat))
+    return tau_c, s
+
+
+def saturation_sum(F, F_dot, limits, k, lam: float) -> float:
+    """Sigma = sum_i k_i exp(lam (F_i^2 - F_lim,i^2)) 2 lam F_i F_dot_i (Eq. 31's extra term).
+
+    This is d/dt of the barrier eps_tilde of Eq. 26.
+    """
+    F = np.asarray(F, dtype=float)
+    F_dot = np.asarray(F_dot, dtype=float)
+    limits = np.asarray(limits, dtype=float)
+    return float(np.sum(np.asarray(k) * np.exp(lam * (F * F - limits * limits))
+                        * 2.0 * lam * F * F_dot))
+
+
+def saturation_compensation(s, sigma: float, eps: float) -> NDArray[np.float64]:
+    """s / (|s|^2 + eps) * Sigma, the vector that the law of Eq. 30 maps through J^T."""
+    s = np.asarray(s, dtype=float)
+    return s * (sigma / (s @ s + eps))
+
+
+def saturation_aware_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, Delta_hat, F, F_dot,
+                         vehicle: Vehicle, gains: Gains, coriolis: str = "zero"):
+    """The proposed law of Eq. 30: Eq. 3 minus J^T s/(|s|^2 + eps) Sigma.
+
+    With eps -> 0, s^T J^-1 of the extra term is exactly -Sigma, cancelling the
+    barrier's rate in V3_dot (Eq. 31-32). Returns (tau_c, s) like :func:`pid_law`.
+    """
+    tau_c, s = pid_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, Delta_hat, vehicle, gains,
+                       coriolis)
+    sigma = saturation_sum(F, F_dot, vehicle.limits, gains.k, gains.lam)
+    return tau_c - gnc.J(eta).T @ saturation_compensation(s, sigma, gains.eps), s
+
+
+_IN = list(ETA + NU + ETA_D + ETA_D_DOT + ETA_D_DDOT)
+
+
+def _split(u):
+    return u[0:6], u[6:12], u[12:18], u[18:24], u[24:30]
+
+
+def model_based_pid(vehicle: Vehicle, gains: Gains, *, coriolis: str = "zero",
+                    name: str = "controller") -> ct.NonlinearIOSystem:
+    """The baseline controller: model-based PID of Eq. 3 with Delta_hat_dot = gamma s (Eq. 4).
+
+    Notes
+    -----
+    ======== ============================================================
+    inputs   ``x .. psi``, ``u .. r`` (ideal sensors), ``*_d``, ``*_d_dot``,
+             ``*_d_ddot`` (reference)
+    states   ``Delta_hat_X .. Delta_hat_N``: disturbance estimate [N, N m]
+    outputs  ``tauc_X .. tauc_N`` [N, N m]
+    ======== ============================================================
+    """
+    choice(coriolis, "coriolis", CORIOLIS_OPTIONS)
+    gamma = gains.gamma
+
+    def updfcn(t, x, u, params):
+        eta, nu, eta_d, eta_d_dot, eta_d_ddot = _split(u)
+        _, s = pid_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, x, vehicle, gains, coriolis)
+        return gamma * s
+
+    def outfcn(t, x, u, params):
+        return pid_law(*_split(u), x, vehicle, gains, coriolis)[0]
+
+    return ct.nlsys(updfcn, outfcn, inputs=_IN, outputs=list(TAUC), states=list(_DELTA_HAT),
+                    name=name)
+
+
+def saturation_aware_pid(vehicle: Vehicle, gains: Gains, *, coriolis: str = "zero",
+                         name: str = "controller") -> ct.NonlinearIOSystem:
+    """The proposed controller: Eq. 30 with s/|s|^2 regularised as s/(|s|^2 + eps).
+
+    Notes
+    -----
+    Inputs are those of :func:`model_based_pid` plus the sensed actuator outputs
+    ``F_f F_a M_y`` and rates ``F_f_dot F_a_dot M_y_dot``; same states and outputs.
+    The extra term is active only within about 0.5 N of a limit (lambda = 0.1:
+    exp(lambda (F^2 - 50^2)) is 1e-4 at 48 N) and stiff there.
+    """
+    choice(coriolis, "coriolis", CORIOLIS_OPTIONS)
+    gamma = gains.gamma
+
+    def updfcn(t, x, u, params):
+        eta, nu, eta_d, eta_d_dot, eta_d_ddot = _split(u)
+        _, s = pid_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, x, vehicle, gains, coriolis)
+        return gamma * s
+
+    def outfcn(t, x, u, params):
+        return saturation_aware_law(*_split(u), x, u[30:33], u[33:36], vehicle, gains,
+                                    coriolis)[0]
+
+    return ct.nlsys(updfcn, outfcn, inputs=_IN + list(OUTPUTS + RATES), outputs=list(TAUC),
+                    states=list(_DELTA_HAT), name=name)

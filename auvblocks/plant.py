@@ -1,0 +1,107 @@
+"""The Fossen 6-DOF vehicle model (Eqs. 1-2) as a python-control block."""
+
+# ruff: noqa: N803, N806
+
+from __future__ import annotations
+
+import control as ct
+import numpy as np
+from numpy.typing import NDArray
+
+from . import gnc
+from ._checks import choice
+from .params import Vehicle
+from .signals import DELTA, ETA, NU, TAU
+
+__all__ = ["CORIOLIS_OPTIONS", "RESTORING_OPTIONS", "coriolis_matrix", "restoring_forces",
+           "fossen_rhs", "fossen_plant"]
+
+CORIOLIS_OPTIONS = ("zero", "m2c")
+RESTORING_OPTIONS = ("zero", "gvect")
+
+
+def coriolis_matrix(vehicle: Vehicle, nu, coriolis: str = "zero") -> NDArray[np.float64]:
+    """C(nu): zero (Table 2) or Fossen's m2c of the vehicle's M."""
+    if coriolis == "zero":
+        return np.zeros((6, 6))
+    return gnc.m2c(vehicle.M, nu)
+
+
+def restoring_forces(vehicle: Vehicle, eta, restoring: str = "zero") -> NDArray[np.float64]:
+    """g(eta): zero (Table 2) or Fossen's gvect from W, B, r_bg, r_bb."""
+    if restoring == "zero":
+        return np.zeros(6)
+    return gnc.gvect(vehicle.W, vehicle.B, eta[4], eta[3], vehicle.r_bg, vehicle.r_bb)
+
+
+def fossen_rhs(eta, nu, tau, Delta, vehicle: Vehicle, M_inv=None,
+               coriolis: str = "zero", restoring: str = "zero"):
+    """Right-hand side of Eqs. 1-2.
+
+    M nu_dot + C(nu) nu + D(nu) nu + g(eta) = tau + J(eta)^T Delta,
+    eta_dot = J(eta) nu.
+
+    Parameters
+    ----------
+    eta, nu : (6,) array
+        Pose [m, rad] and body velocity [m/s, rad/s].
+    tau : (6,) array
+        Generalised actuator force [N, N m], body frame.
+    Delta : (6,) array
+        Disturbance [N, N m], inertial frame.
+    M_inv : (6, 6) array, optional
+        Precomputed inverse of ``vehicle.M``.
+
+    Returns
+    -------
+    eta_dot, nu_dot : (6,) arrays
+    """
+    Jm = gnc.J(eta)
+    if M_inv is None:
+        M_inv = np.linalg.inv(vehicle.M)
+    C = coriolis_matrix(vehicle, nu, coriolis)
+    D = vehicle.damping(nu)
+    g = restoring_forces(vehicle, eta, restoring)
+    nu_dot = M_inv @ (tau + Jm.T @ Delta - C @ nu - D @ nu - g)
+    return Jm @ nu, nu_dot
+
+
+def fossen_plant(vehicle: Vehicle, *, coriolis: str = "zero", restoring: str = "zero",
+                 name: str = "plant") -> ct.NonlinearIOSystem:
+    """Fossen's 6-DOF vehicle model (Eqs. 1-2) as a block.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Mass, damping and restoring parameters (``paper_vehicle()`` for Table 2).
+    coriolis : {"zero", "m2c"}
+        C(nu) = 0 as in the paper, or computed from M by :func:`auvblocks.gnc.m2c`.
+    restoring : {"zero", "gvect"}
+        g(eta) = 0 as in the paper, or :func:`auvblocks.gnc.gvect`.
+
+    Returns
+    -------
+    ct.NonlinearIOSystem
+
+    Notes
+    -----
+    ======== =========================================== ==================
+    inputs   ``tau_X .. tau_N`` (6), ``Delta_X .. _N`` (6)  N, N m
+    states   ``x y z phi theta psi``, ``u v w p q r``        m, rad, m/s, rad/s
+    outputs  the same names as the states (ideal sensors)
+    ======== =========================================== ==================
+    """
+    choice(coriolis, "coriolis", CORIOLIS_OPTIONS)
+    choice(restoring, "restoring", RESTORING_OPTIONS)
+    M_inv = np.linalg.inv(vehicle.M)
+
+    def updfcn(t, x, u, params):
+        eta_dot, nu_dot = fossen_rhs(x[:6], x[6:], u[:6], u[6:], vehicle, M_inv,
+                                     coriolis, restoring)
+        return np.concatenate([eta_dot, nu_dot])
+
+    def outfcn(t, x, u, params):
+        return x
+
+    return ct.nlsys(updfcn, outfcn, inputs=list(TAU + DELTA), outputs=list(ETA + NU),
+                    states=list(ETA + NU), name=name)

@@ -1,0 +1,246 @@
+"""Scenarios and event-exact simulation of the closed loop.
+
+python-control has no event handling, so :func:`simulate` integrates the
+diagram piecewise between event times (the reference's corners, fault onsets),
+restarting the solver at each one, and joins the pieces into one
+``TimeResponseData``. At an event time the response holds two samples: the
+value just before and just after.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import control as ct
+import numpy as np
+import scipy.integrate
+
+from ._checks import choice, real
+from .actuators import ACTUATOR_MODELS
+from .controllers import CONTROLLERS
+from .diagram import ALLOCATIONS, closed_loop
+from .exceptions import AuvblocksError, ParameterError, SimulationError
+from .faults import FAULTS, FaultSchedule
+from .params import Gains, Vehicle, paper_gains, paper_vehicle
+from .plant import CORIOLIS_OPTIONS, RESTORING_OPTIONS
+from .reference import Trajectory, ramp_reference
+
+__all__ = ["Scenario", "SolverOptions", "simulate", "paper_scenarios", "SOLVERS",
+           "event_times"]
+
+SOLVERS = ("Radau", "BDF", "LSODA", "RK45", "DOP853", "RK23")
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """Integrator settings for ``scipy.integrate.solve_ivp``.
+
+    The defaults were chosen by the accuracy/cost study in
+    ``analysis/solver_study.py`` (see ``analysis/solver_study.md``).
+    """
+
+    method: str = "Radau"
+    rtol: float = 1e-6
+    atol: float = 1e-8
+    max_step: float = np.inf
+
+    def __post_init__(self):
+        choice(self.method, "solver.method", SOLVERS)
+        real(self.rtol, "solver.rtol", lo=0.0, lo_open=True, hi=0.1)
+        real(self.atol, "solver.atol", lo=0.0, lo_open=True)
+        real(self.max_step, "solver.max_step", lo=0.0, lo_open=True) if np.isfinite(
+            self.max_step) else None
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One simulation: controller, fault, reference, horizon and solver.
+
+    Attributes
+    ----------
+    controller : {"baseline", "proposed"}
+    fault : {None, "aft", "surface"}
+    fault_time : float
+        Onset of the fault [s]; 0 <= fault_time < duration when a fault is set.
+    duration : float
+        Horizon [s] (300 s: the horizon that reproduces the paper's RMS).
+    actuator_model : {"filter_then_saturate", "saturate_then_filter"}
+    allocation : {None, "nominal", "fault_tolerant", "pseudo_inverse"}
+        None: the paper's pairing (nominal for baseline, switched for proposed).
+    reference : Trajectory, optional
+        Default: the paper's ramp to 50 m in 5 s with 0.01 s corner pulses.
+    vehicle, gains : optional
+        Default: Table 2.
+    coriolis, restoring : str
+        Plant/controller model options (default: zero, as in the paper).
+    solver : SolverOptions
+    dt : float
+        Output sampling interval [s].
+    name : str
+        A label (the paper's scenarios are ``baseline_aft`` etc.).
+    """
+
+    controller: str = "baseline"
+    fault: str | None = None
+    fault_time: float = 0.0
+    duration: float = 300.0
+    actuator_model: str = "filter_then_saturate"
+    allocation: str | None = None
+    reference: Trajectory | None = None
+    vehicle: Vehicle | None = None
+    gains: Gains | None = None
+    coriolis: str = "zero"
+    restoring: str = "zero"
+    solver: SolverOptions = field(default_factory=SolverOptions)
+    dt: float = 0.05
+    name: str = ""
+
+    def __post_init__(self):
+        choice(self.controller, "controller", CONTROLLERS)
+        choice(self.fault, "fault", tuple(FAULTS))
+        choice(self.actuator_model, "actuator_model", ACTUATOR_MODELS)
+        if self.allocation is not None:
+            choice(self.allocation, "allocation", ALLOCATIONS)
+        choice(self.coriolis, "coriolis", CORIOLIS_OPTIONS)
+        choice(self.restoring, "restoring", RESTORING_OPTIONS)
+        duration = real(self.duration, "duration", lo=0.0, lo_open=True)
+        ft = real(self.fault_time, "fault_time", lo=0.0)
+        if self.fault is not None and ft >= duration:
+            raise ParameterError(
+                f"fault_time must be before the end of the horizon (duration = {duration} s), "
+                f"got {ft} s"
+            )
+        real(self.dt, "dt", lo=0.0, lo_open=True, hi=duration)
+        if self.reference is not None and not isinstance(self.reference, Trajectory):
+            raise ParameterError(f"reference must be a Trajectory, got {self.reference!r}")
+        if self.vehicle is not None and not isinstance(self.vehicle, Vehicle):
+            raise ParameterError(f"vehicle must be a Vehicle, got {self.vehicle!r}")
+        if self.gains is not None and not isinstance(self.gains, Gains):
+            raise ParameterError(f"gains must be a Gains, got {self.gains!r}")
+        if not isinstance(self.solver, SolverOptions):
+            raise ParameterError(f"solver must be a SolverOptions, got {self.solver!r}")
+        if not self.name:
+            object.__setattr__(self, "name", f"{self.controller}_{self.fault or 'none'}")
+
+    @property
+    def faults(self) -> FaultSchedule:
+        return FaultSchedule(self.fault, self.fault_time if self.fault else 0.0)
+
+    @property
+    def trajectory(self) -> Trajectory:
+        return ramp_reference() if self.reference is None else self.reference
+
+    def system(self) -> ct.InterconnectedSystem:
+        """The closed loop of this scenario (Figure 5)."""
+        return closed_loop(controller=self.controller, allocation=self.allocation,
+                           actuator_model=self.actuator_model,
+                           vehicle=self.vehicle or paper_vehicle(),
+                           gains=self.gains or paper_gains(), reference=self.trajectory,
+                           faults=self.faults, coriolis=self.coriolis,
+                           restoring=self.restoring, name=self.name)
+
+
+def paper_scenarios(actuator_model: str = "filter_then_saturate", **kwargs) -> dict[str, Scenario]:
+    """The five scenarios of Section 5, keyed as in ``metrics.json``."""
+    specs = {
+        "baseline_none": ("baseline", None, 0.0),
+        "baseline_aft": ("baseline", "aft", 50.0),
+        "baseline_surface": ("baseline", "surface", 25.0),
+        "proposed_aft": ("proposed", "aft", 50.0),
+        "proposed_surface": ("proposed", "surface", 25.0),
+    }
+    return {name: Scenario(controller=c, fault=f, fault_time=t, actuator_model=actuator_model,
+                           name=name, **kwargs)
+            for name, (c, f, t) in specs.items()}
+
+
+def event_times(scenario: Scenario) -> np.ndarray:
+    """Segment boundaries: 0, the reference's corners, the fault onset, the horizon."""
+    T = scenario.duration
+    ev = {0.0, T, *scenario.trajectory.events, *scenario.faults.events}
+    return np.array(sorted(t for t in ev if 0.0 <= t <= T))
+
+
+def _segment_grid(a: float, b: float, dt: float) -> np.ndarray:
+    k0 = int(np.floor(a / dt + 1e-9)) + 1
+    k1 = int(np.ceil(b / dt - 1e-9)) - 1
+    inner = dt * np.arange(k0, k1 + 1) if k1 >= k0 else np.empty(0)
+    return np.concatenate([[a], inner, [b]])
+
+
+def simulate(scenario: Scenario, *, system: ct.NonlinearIOSystem | None = None,
+             disturbance=None) -> ct.TimeResponseData:
+    """Simulate a scenario, exactly at its event times.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    system : ct.NonlinearIOSystem, optional
+        The closed loop to integrate; default ``scenario.system()``. Any system
+        with the inputs and outputs of :func:`auvblocks.closed_loop` works.
+    disturbance : callable, optional
+        ``disturbance(t) -> (6,)`` inertial disturbance Delta [N, N m]; default 0.
+
+    Returns
+    -------
+    ct.TimeResponseData
+        Time [s], outputs and states by name (angles in rad). Extra attributes:
+        ``scenario``, ``nfev`` (right-hand-side evaluations, Jacobian ones
+        included), ``wall_time`` [s], ``segments`` (event times).
+    """
+    if not isinstance(scenario, Scenario):
+        raise ParameterError(f"scenario must be a Scenario, got {type(scenario).__name__}")
+    sys = scenario.system() if system is None else system
+    opts = scenario.solver
+    if disturbance is None:
+        zero = np.zeros(sys.ninputs)
+
+        def disturbance(t):
+            return zero
+
+    events = event_times(scenario)
+    x = np.zeros(sys.nstates)
+    ts, xs, nfev = [], [], 0
+    start = time.perf_counter()
+    for a, b in zip(events[:-1], events[1:]):
+        grid = _segment_grid(a, b, scenario.dt)
+
+        def rhs(t, xx):
+            return sys.dynamics(t, xx, disturbance(t))
+
+        try:
+            sol = scipy.integrate.solve_ivp(rhs, (a, b), x, method=opts.method, t_eval=grid,
+                                            rtol=opts.rtol, atol=opts.atol,
+                                            max_step=opts.max_step)
+        except AuvblocksError as exc:
+            raise SimulationError(
+                f"scenario {scenario.name!r}: a block failed in segment [{a}, {b}] s "
+                f"with {opts.method}: {exc}") from exc
+        if not sol.success:
+            raise SimulationError(
+                f"scenario {scenario.name!r}: {opts.method} failed in segment [{a}, {b}] s "
+                f"at t = {sol.t[-1] if sol.t.size else a:.6g} s: {sol.message}")
+        nfev += sol.nfev
+        ts.append(sol.t)
+        xs.append(sol.y)
+        x = sol.y[:, -1].copy()
+    t = np.concatenate(ts)
+    X = np.concatenate(xs, axis=1)
+    U = np.stack([disturbance(tk) for tk in t], axis=1)
+    Y = np.stack([sys.output(tk, X[:, k], U[:, k]) for k, tk in enumerate(t)], axis=1)
+    # At an event the sample just after must see the post-event signals: outputs are
+    # evaluated with the time nudged into the segment that the sample belongs to.
+    first = np.cumsum([len(s) for s in ts])[:-1]
+    for k in first:
+        Y[:, k] = sys.output(np.nextafter(t[k], np.inf), X[:, k], U[:, k])
+    wall = time.perf_counter() - start
+    resp = ct.TimeResponseData(t, Y, X, U, output_labels=sys.output_labels,
+                               state_labels=sys.state_labels, input_labels=sys.input_labels,
+                               title=f"auvblocks scenario {scenario.name}", sysname=sys.name,
+                               plot_inputs=False)
+    resp.scenario = scenario
+    resp.nfev = nfev
+    resp.wall_time = wall
+    resp.segments = events
+    return resp
