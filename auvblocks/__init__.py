@@ -1,1 +1,27 @@
-"""auvblocks."""
+"""auvblocks: the fault-tolerant, saturation-aware AUV controller of Macatangay et al.
+(Electronics 2023, 12, 4495) as python-control block diagrams.
+
+Quick start::
+
+    from auvblocks import Scenario, simulate, paper_metrics
+    resp = simulate(Scenario(controller="proposed", fault="aft", fault_time=50.0))
+    print(paper_metrics(resp))
+"""
+
+from .diagram import closed_loop, diagram_blocks
+from .exceptions import (AuvblocksError, ParameterError, SignalError, SimulationError,
+                         SingularityError, TrimError)
+from .faults import FaultSchedule
+from .metrics import PaperMetrics, paper_metrics
+from .params import Gains, Vehicle, paper_gains, paper_vehicle
+from .reference import ramp_reference, smooth_reference
+from .simulate import Scenario, SolverOptions, paper_scenarios, simulate
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Scenario", "SolverOptions", "simulate", "paper_scenarios", "closed_loop", "diagram_blocks",
+    "paper_metrics", "PaperMetrics", "Vehicle", "Gains", "paper_vehicle", "paper_gains",
+    "FaultSchedule", "ramp_reference", "smooth_reference", "AuvblocksError", "ParameterError",
+    "SignalError", "SimulationError", "SingularityError", "TrimError", "__version__",
+]
