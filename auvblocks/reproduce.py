@@ -1,0 +1,168 @@
+"""The paper reproduction: five scenarios, Tables 3-4 side by side, Figures 6-11.
+
+``auvblocks reproduce [--out DIR]`` runs the five scenarios of Section 5 with
+both actuator readings, prints the computed metrics beside the paper's Tables
+3 and 4 with each difference, writes ``DIR/metrics.json`` and the figures.
+Why the proposed controller's pitch numbers differ from the paper is written
+up in ``analysis/proposed_pitch.md``.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+from .actuators import ACTUATOR_MODELS
+from .metrics import paper_metrics
+from .simulate import paper_scenarios, simulate
+
+__all__ = ["PAPER_TABLES", "METRIC_LABELS", "run_scenarios", "format_tables", "reproduce",
+           "add_arguments", "run", "REPORT"]
+
+REPORT = "analysis/proposed_pitch.md"
+
+#: Tables 3 (aft-thruster failure at 50 s) and 4 (control-surface failure at 25 s)
+#: of the paper; None where the paper prints "-" (never settles).
+PAPER_TABLES = {
+    "baseline_aft": dict(depth_settling_s=279.8, depth_rms_m=17.4, pitch_pre_fault_peak_deg=11.9,
+                         pitch_post_fault_peak_deg=18.7, pitch_settling_s=193.0,
+                         pitch_rms_deg=5.7),
+    "proposed_aft": dict(depth_settling_s=226.4, depth_rms_m=17.1, pitch_pre_fault_peak_deg=28.4,
+                         pitch_post_fault_peak_deg=1.8, pitch_settling_s=52.0,
+                         pitch_rms_deg=3.5),
+    "baseline_surface": dict(depth_settling_s=229.3, depth_rms_m=17.9,
+                             pitch_pre_fault_peak_deg=11.9, pitch_post_fault_peak_deg=35.5,
+                             pitch_settling_s=None, pitch_rms_deg=33.5),
+    "proposed_surface": dict(depth_settling_s=221.4, depth_rms_m=16.9,
+                             pitch_pre_fault_peak_deg=28.4, pitch_post_fault_peak_deg=7.1,
+                             pitch_settling_s=37.7, pitch_rms_deg=3.6),
+}
+
+METRIC_LABELS = {
+    "depth_settling_s": "depth settling time (s)",
+    "depth_rms_m": "depth RMS (m)",
+    "pitch_pre_fault_peak_deg": "pitch pre-fault peak (deg)",
+    "pitch_post_fault_peak_deg": "pitch post-fault peak (deg)",
+    "pitch_settling_s": "pitch settling time (s)",
+    "pitch_rms_deg": "pitch RMS (deg)",
+}
+
+
+def run_scenarios(actuator_model: str = "filter_then_saturate", *, names=None, verbose=False,
+                  **scenario_kwargs):
+    """Simulate the paper's scenarios; returns (responses, metrics, runs) dicts by name."""
+    scenarios = paper_scenarios(actuator_model, **scenario_kwargs)
+    names = list(scenarios) if names is None else list(names)
+    responses, metrics, runs = {}, {}, {}
+    for name in names:
+        resp = simulate(scenarios[name])
+        responses[name] = resp
+        metrics[name] = paper_metrics(resp)
+        runs[name] = {"wall_time_s": round(resp.wall_time, 3), "rhs_evaluations": int(resp.nfev),
+                      "solver": scenarios[name].solver.method,
+                      "rtol": scenarios[name].solver.rtol}
+        if verbose:
+            print(f"  {actuator_model:>20}  {name:<17} {resp.wall_time:6.2f} s  "
+                  f"{resp.nfev:7d} RHS evaluations", flush=True)
+    return responses, metrics, runs
+
+
+def _fmt(v):
+    return "never" if v is None else f"{v:.1f}"
+
+
+def _diff(a, b):
+    if a is None and b is None:
+        return "="
+    if a is None or b is None:
+        return "n/a"
+    return f"{a - b:+.1f}"
+
+
+def format_tables(metrics: dict, actuator_model: str) -> str:
+    """Tables 3 and 4 with computed values, the paper's and (computed - paper)."""
+    out = []
+    for table, fault in (("Table 3: aft-thruster failure at t = 50 s", "aft"),
+                         ("Table 4: control-surface failure at t = 25 s", "surface")):
+        out.append(f"{table}   [actuator reading: {actuator_model}]")
+        out.append(f"{'metric':<30}{'baseline':>10}{'paper':>8}{'diff':>8}"
+                   f"{'proposed':>11}{'paper':>8}{'diff':>8}")
+        for key, label in METRIC_LABELS.items():
+            row = f"{label:<30}"
+            for ctrl in ("baseline", "proposed"):
+                name = f"{ctrl}_{fault}"
+                ours = metrics[name].as_dict()[key] if name in metrics else None
+                paper = PAPER_TABLES[name][key]
+                row += f"{_fmt(ours):>{10 if ctrl == 'baseline' else 11}}{_fmt(paper):>8}"
+                row += f"{_diff(ours, paper):>8}"
+            out.append(row)
+        out.append("")
+    if "baseline_none" in metrics:
+        out.append(f"No fault, baseline [{actuator_model}] (not tabulated in the paper):")
+        out.append(str(metrics["baseline_none"]))
+    return "\n".join(out)
+
+
+def reproduce(out: str | Path | None = "out", *, readings=ACTUATOR_MODELS, figures=True,
+              verbose=True, **scenario_kwargs) -> dict:
+    """Run the reproduction; print tables, write metrics.json and Figures 6-11 to ``out``.
+
+    Returns the JSON document written. The first reading in ``readings`` is the
+    main one: its metrics are under ``"scenarios"``; every reading's are under
+    ``"readings"``.
+    """
+    start = time.perf_counter()
+    doc: dict = {"paper": "Macatangay et al., Electronics 2023, 12, 4495",
+                 "actuator_model": readings[0], "scenarios": {}, "readings": {}, "runs": {},
+                 "paper_tables": PAPER_TABLES, "report": REPORT}
+    outdir = Path(out) if out is not None else None
+    if outdir is not None:
+        outdir.mkdir(parents=True, exist_ok=True)
+    for k, reading in enumerate(readings):
+        responses, metrics, runs = run_scenarios(reading, verbose=verbose, **scenario_kwargs)
+        table = {n: m.as_dict() for n, m in metrics.items()}
+        doc["readings"][reading] = {"scenarios": table}
+        doc["runs"][reading] = runs
+        if k == 0:
+            doc["scenarios"] = table
+        if verbose:
+            print()
+            print(format_tables(metrics, reading))
+            print()
+        if figures and outdir is not None:
+            import matplotlib.pyplot as plt
+
+            from .plotting import paper_figures
+
+            suffix = "" if k == 0 else f"_{reading}"
+            for key, fig in paper_figures(responses, suffix=f" [{reading}]").items():
+                fig.savefig(outdir / f"{key}{suffix}.png", dpi=110)
+                plt.close(fig)
+    doc["total_wall_time_s"] = round(time.perf_counter() - start, 2)
+    if outdir is not None:
+        (outdir / "metrics.json").write_text(json.dumps(doc, indent=2))
+    if verbose:
+        print(f"The proposed controller's pitch metrics do not reproduce the paper's; "
+              f"why is written up in {REPORT}.")
+        if outdir is not None:
+            print(f"Wrote {outdir / 'metrics.json'} and Figures 6-11 to {outdir}/ "
+                  f"in {doc['total_wall_time_s']:.1f} s.")
+    return doc
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--out", default="out", help="output folder (default: out)")
+    parser.add_argument("--reading", action="append", choices=ACTUATOR_MODELS,
+                        help="actuator reading(s) to run (default: both, "
+                             "filter_then_saturate first)")
+    parser.add_argument("--no-figures", action="store_true", help="skip Figures 6-11")
+
+
+def run(args) -> int:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    readings = tuple(args.reading) if args.reading else ACTUATOR_MODELS
+    reproduce(args.out, readings=readings, figures=not args.no_figures)
+    return 0
