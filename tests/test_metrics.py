@@ -1,0 +1,75 @@
+"""Tests of auvblocks.metrics against hand-computed values."""
+
+import numpy as np
+import pytest
+
+from auvblocks.exceptions import ParameterError
+from auvblocks.metrics import paper_metrics, peak_abs, rms, settling_time
+
+
+class _Resp:
+    """A minimal stand-in for TimeResponseData with named outputs."""
+
+    def __init__(self, t, **sig):
+        self.time = np.asarray(t, float)
+        self.output_labels = list(sig)
+        self.outputs = np.array([sig[k] for k in sig], float)
+
+
+def test_settling_time_interpolates_last_exit():
+    t = np.array([0.0, 1.0, 2.0, 3.0])
+    e = np.array([1.0, 0.5, 0.1, 0.0])
+    # |e| = 0.3 between t = 1 (0.5) and t = 2 (0.1): 1 + (0.5 - 0.3) / 0.4 = 1.5
+    assert settling_time(t, e, 0.3) == pytest.approx(1.5)
+
+
+@pytest.mark.parametrize("e, expected", [
+    ([0.1, -0.2, 0.0, 0.1], 0.0),       # never outside
+    ([0.0, 0.0, 0.0, 1.0], None),       # outside at the end: never settles
+    ([-1.0, -1.0, 0.0, 0.0], 1.5),      # sign does not matter: 1 + (1 - 0.5) / 1
+])
+def test_settling_time_cases(e, expected):
+    t = [0.0, 1.0, 2.0, 3.0]
+    got = settling_time(t, e, 0.5)
+    if expected is None:
+        assert got is None
+    else:
+        assert got == pytest.approx(expected)
+
+
+def test_rms_of_constant_and_of_ramp():
+    t = np.linspace(0, 10, 10001)
+    assert rms(t, np.full_like(t, 3.0)) == pytest.approx(3.0)
+    # RMS of e = t over [0, T] is T / sqrt(3); trapezoid error ~ dt^2
+    assert rms(t, t) == pytest.approx(10 / np.sqrt(3), rel=1e-6)
+
+
+def test_peak_window_open_and_closed():
+    t = [0.0, 1.0, 1.0, 2.0]
+    e = [1.0, 2.0, 5.0, 3.0]
+    assert peak_abs(t, e, 0.0, 1.0, closed=False) == 1.0
+    assert peak_abs(t, e, 1.0, 2.0) == 5.0
+    assert peak_abs(t, e, 5.0, 6.0) is None
+
+
+def test_paper_metrics_on_synthetic_response():
+    t = np.linspace(0, 100, 1001)
+    z_d = np.full_like(t, 50.0)
+    z = 50.0 - 10.0 * np.exp(-t / 10)          # depth error -10 exp(-t/10)
+    theta = np.radians(np.where(t < 40, 2.0 * np.exp(-t), -4.0 * np.exp(-(t - 40))))
+    r = _Resp(t, z=z, z_d=z_d, theta=theta, theta_d=0 * t)
+    m = paper_metrics(r, fault_time=40.0)
+    # |e| = 0.3 when t = 10 ln(10 / 0.3)
+    assert m.depth_settling_s == pytest.approx(10 * np.log(10 / 0.3), abs=0.01)
+    assert m.pitch_pre_fault_peak_deg == pytest.approx(2.0)
+    assert m.pitch_post_fault_peak_deg == pytest.approx(4.0)
+    assert m.pitch_settling_s == pytest.approx(40 + np.log(4 / 0.5), abs=0.01)
+
+
+def test_bad_inputs_raise():
+    with pytest.raises(ParameterError, match="band"):
+        settling_time([0, 1], [0, 1], 0.0)
+    with pytest.raises(ParameterError, match="equal length"):
+        settling_time([0, 1, 2], [0, 1], 0.3)
+    with pytest.raises(ParameterError, match="no output 'z'"):
+        paper_metrics(_Resp([0, 1], theta=[0, 0]))
