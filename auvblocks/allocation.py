@@ -8,13 +8,18 @@ import control as ct
 import numpy as np
 from numpy.typing import NDArray
 
+from ._checks import choice
 from .exceptions import ParameterError
 from .params import Vehicle
-from .signals import COMMANDS, DELTA_SIGNAL, OUTPUTS, TAU
+from .signals import COMMANDS, DELTA_SIGNAL, MAIN_THRUST, OUTPUTS, TAU
 
-__all__ = ["FAULT_STATES", "actuator_forces", "configuration_matrix", "allocation_matrix",
+__all__ = ["FAULT_STATES", "SURFACE_AUTHORITY_OPTIONS", "surface_authority_gain",
+           "actuator_forces", "configuration_matrix", "allocation_matrix",
            "pseudo_inverse_matrix", "fault_state", "actuator_map",
            "fault_tolerant_allocation", "nominal_allocation", "pseudo_inverse_allocation"]
+
+#: How the control surface's moment scales with surge speed (see :func:`actuator_map`).
+SURFACE_AUTHORITY_OPTIONS = ("constant", "speed_squared")
 
 #: delta -> (meaning, index of the failed actuator in [F_f, F_a, M_y] or None)
 FAULT_STATES = {0: ("faultless", None), 1: ("aft thruster failed", 1),
@@ -78,14 +83,71 @@ def pseudo_inverse_matrix(delta, L_f: float, L_a: float) -> NDArray[np.float64]:
     return np.linalg.pinv(T)
 
 
-def actuator_map(vehicle: Vehicle, *, name: str = "actuator_map") -> ct.NonlinearIOSystem:
-    """Static block F_f, F_a, M_y -> tau_X .. tau_N (Eq. 13)."""
-    L_f, L_a = vehicle.L_f, vehicle.L_a
+def surface_authority_gain(u: float, ref_speed: float, surface_authority: str = "constant"
+                           ) -> float:
+    """Factor on the control surface's moment: 1, or (u / ref_speed)^2.
+
+    Parameters
+    ----------
+    u : float
+        Surge speed [m/s].
+    ref_speed : float
+        Speed at which the surface has its nominal authority [m/s]
+        (``Vehicle.surface_ref_speed``).
+    surface_authority : {"constant", "speed_squared"}
+        ``"constant"`` is the paper's model (the surface makes M_y at any speed);
+        ``"speed_squared"`` makes it a lifting surface: no moment at hover.
+    """
+    if surface_authority == "constant":
+        return 1.0
+    return (u / ref_speed) ** 2
+
+
+def actuator_map(vehicle: Vehicle, *, main_thruster: bool = False,
+                 surface_authority: str = "constant",
+                 name: str = "actuator_map") -> ct.NonlinearIOSystem:
+    """Static block F_f, F_a, M_y -> tau_X .. tau_N (Eq. 13).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Supplies L_f, L_a and ``surface_ref_speed``.
+    main_thruster : bool
+        If True the block has an extra input ``X_main`` [N], the surge force of
+        the main thruster (Figure 3), and tau_X = X_main. Default False: the
+        paper's Eq. 13, tau_X = 0.
+    surface_authority : {"constant", "speed_squared"}
+        If ``"speed_squared"`` the block has an extra input ``u`` [m/s] and the
+        surface's moment is (u / surface_ref_speed)^2 M_y. Default: constant, as
+        in the paper.
+
+    Notes
+    -----
+    Inputs ``F_f F_a M_y`` [N, N, N m] (+ ``X_main``, ``u``); outputs ``tau_X .. tau_N``.
+    With the defaults the block is exactly Eq. 13.
+    """
+    choice(surface_authority, "surface_authority", SURFACE_AUTHORITY_OPTIONS)
+    L_f, L_a, ref = vehicle.L_f, vehicle.L_a, vehicle.surface_ref_speed
+    inputs = list(OUTPUTS)
+    if main_thruster:
+        inputs.append(MAIN_THRUST)
+    i_u = None
+    if surface_authority != "constant":
+        i_u = len(inputs)
+        inputs.append("u")
+    i_x = 3 if main_thruster else None
 
     def outfcn(t, x, u, params):
-        return actuator_forces(u, L_f, L_a)
+        F = u[:3]
+        if i_u is not None:
+            F = np.array([F[0], F[1], F[2] * surface_authority_gain(u[i_u], ref,
+                                                                    surface_authority)])
+        tau = actuator_forces(F, L_f, L_a)
+        if i_x is not None:
+            tau[0] = u[i_x]
+        return tau
 
-    return ct.nlsys(None, outfcn, inputs=list(OUTPUTS), outputs=list(TAU), name=name)
+    return ct.nlsys(None, outfcn, inputs=inputs, outputs=list(TAU), name=name)
 
 
 def _switched_allocation(matrix_of, vehicle, name):
