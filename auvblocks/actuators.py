@@ -17,6 +17,7 @@ from __future__ import annotations
 import control as ct
 import numpy as np
 
+from . import kernels as _k
 from ._checks import choice
 from .params import Vehicle
 
@@ -34,21 +35,14 @@ def saturate(u, limit):
 def actuator_rhs(xi: float, xi_dot: float, u: float, healthy: float, a1: float, a2: float,
                  limit: float, model: str):
     """Derivatives (xi_dot, xi_ddot) of the actuator lag 1/(1 + a1 s + a2 s^2)."""
-    if healthy < 0.5:
-        return 0.0, 0.0
-    drive = saturate(u, limit) if model == "saturate_then_filter" else u
-    return xi_dot, (drive - xi - a1 * xi_dot) / a2
+    return _k.actuator_rhs(float(xi), float(xi_dot), float(u), float(healthy), float(a1),
+                           float(a2), float(limit), model != "saturate_then_filter")
 
 
 def actuator_output(xi: float, xi_dot: float, healthy: float, limit: float, model: str):
     """Physical output and its rate (F, F_dot) of one actuator."""
-    if healthy < 0.5:
-        return 0.0, 0.0
-    if model == "saturate_then_filter":
-        return xi, xi_dot
-    if abs(xi) < limit:
-        return xi, xi_dot
-    return float(np.copysign(limit, xi)), 0.0
+    return _k.actuator_output(float(xi), float(xi_dot), float(healthy), float(limit),
+                              model != "saturate_then_filter")
 
 
 _KINDS = {

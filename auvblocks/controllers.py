@@ -9,9 +9,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import gnc
+from . import kernels as _k
 from ._checks import choice
+from .exceptions import ParameterError
 from .params import Gains, Vehicle
-from .plant import CORIOLIS_OPTIONS, coriolis_matrix
+from .plant import CORIOLIS_OPTIONS
 from .signals import DOF, ETA, ETA_D, ETA_D_DDOT, ETA_D_DOT, NU, OUTPUTS, RATES, TAUC
 
 __all__ = ["pid_law", "saturation_sum", "saturation_compensation", "saturation_aware_law",
@@ -39,20 +41,21 @@ def pid_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, Delta_hat, vehicle: Vehicle, 
     s : (6,) array
         Augmented velocity error (inertial frame) [m/s, rad/s].
     """
-    Jm = gnc.J(eta)
-    Ji = gnc.J_inv(eta)
-    Jid = gnc.J_inv_dot(eta, nu)
-    lam = gains.Lambda
-    eta_t = eta - eta_d
-    eta_t_dot = Jm @ nu - eta_d_dot
-    eta_r_dot = eta_d_dot - lam * eta_t
-    nu_r = Ji @ eta_r_dot
-    nu_r_dot = Jid @ eta_r_dot + Ji @ (eta_d_ddot - lam * eta_t_dot)
-    s = eta_t_dot + lam * eta_t
-    C = coriolis_matrix(vehicle, nu, coriolis)
-    tau_c = (vehicle.M @ nu_r_dot + C @ nu_r + vehicle.damping(nu) @ nu_r
-             - Jm.T @ (gains.Kp * eta_t + gains.Kd * s + Delta_hat))
-    return tau_c, s
+    choice(coriolis, "coriolis", CORIOLIS_OPTIONS)
+    eta = np.asarray(eta, dtype=float)
+    gnc.J(eta)  # shape and pitch-singularity checks
+    f = _as_vectors(nu, eta_d, eta_d_dot, eta_d_ddot, Delta_hat)
+    return _k.pid_law(eta, *f, vehicle.M, vehicle.D_lin, vehicle.D_quad, gains.Kp,
+                      gains.Lambda, gains.Kd, int(coriolis == "m2c"))
+
+
+def _as_vectors(*arrays):
+    out = tuple(np.asarray(a, dtype=float) for a in arrays)
+    for a in out:
+        if a.shape != (6,):
+            raise ParameterError(f"every signal vector of the control law must have shape (6,), "
+                                 f"got {a.shape}")
+    return out
 
 
 def saturation_sum(F, F_dot, limits, k, lam: float) -> float:
@@ -60,17 +63,19 @@ def saturation_sum(F, F_dot, limits, k, lam: float) -> float:
 
     This is d/dt of the barrier eps_tilde of Eq. 26.
     """
-    F = np.asarray(F, dtype=float)
-    F_dot = np.asarray(F_dot, dtype=float)
-    limits = np.asarray(limits, dtype=float)
-    return float(np.sum(np.asarray(k) * np.exp(lam * (F * F - limits * limits))
-                        * 2.0 * lam * F * F_dot))
+    try:
+        arrays = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (F, F_dot, limits, k)))
+    except ValueError as exc:
+        raise ParameterError(f"F, F_dot, limits and k must broadcast together, got shapes "
+                             f"{[np.shape(a) for a in (F, F_dot, limits, k)]}") from exc
+    F, F_dot, limits, k = (np.ascontiguousarray(a).reshape(-1) for a in arrays)
+    return float(_k.saturation_sum(F, F_dot, limits, k, float(lam)))
 
 
 def saturation_compensation(s, sigma: float, eps: float) -> NDArray[np.float64]:
     """s / (|s|^2 + eps) * Sigma, the vector that the law of Eq. 30 maps through J^T."""
-    s = np.asarray(s, dtype=float)
-    return s * (sigma / (s @ s + eps))
+    return _k.saturation_compensation(np.asarray(s, dtype=float).reshape(-1), float(sigma),
+                                      float(eps))
 
 
 def saturation_aware_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, Delta_hat, F, F_dot,
@@ -80,10 +85,16 @@ def saturation_aware_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, Delta_hat, F, F_
     With eps -> 0, s^T J^-1 of the extra term is exactly -Sigma, cancelling the
     barrier's rate in V3_dot (Eq. 31-32). Returns (tau_c, s) like :func:`pid_law`.
     """
-    tau_c, s = pid_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, Delta_hat, vehicle, gains,
-                       coriolis)
-    sigma = saturation_sum(F, F_dot, vehicle.limits, gains.k, gains.lam)
-    return tau_c - gnc.J(eta).T @ saturation_compensation(s, sigma, gains.eps), s
+    choice(coriolis, "coriolis", CORIOLIS_OPTIONS)
+    eta = np.asarray(eta, dtype=float)
+    gnc.J(eta)  # shape and pitch-singularity checks
+    f = _as_vectors(nu, eta_d, eta_d_dot, eta_d_ddot, Delta_hat)
+    F, F_dot = (np.asarray(a, dtype=float).reshape(-1) for a in (F, F_dot))
+    if F.shape != (3,) or F_dot.shape != (3,):
+        raise ParameterError(f"F and F_dot must have shape (3,), got {F.shape}, {F_dot.shape}")
+    return _k.saturation_aware_law(eta, *f, F, F_dot, vehicle.M, vehicle.D_lin, vehicle.D_quad,
+                                   gains.Kp, gains.Lambda, gains.Kd, int(coriolis == "m2c"),
+                                   vehicle.limits, gains.k, gains.lam, gains.eps)
 
 
 _IN = list(ETA + NU + ETA_D + ETA_D_DOT + ETA_D_DDOT)

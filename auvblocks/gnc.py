@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from . import kernels as _k
 from .exceptions import ParameterError, SingularityError
 
 __all__ = [
@@ -43,22 +44,12 @@ def _check_pitch(theta: float) -> float:
 
 def Smtrx(a: ArrayLike) -> NDArray[np.float64]:
     """Skew-symmetric matrix S(a) with S(a) b = a x b (Fossen Eq. 2.10)."""
-    a1, a2, a3 = _vec(a, 3, "a")
-    return np.array([[0.0, -a3, a2], [a3, 0.0, -a1], [-a2, a1, 0.0]])
+    return _k.Smtrx(_vec(a, 3, "a"))
 
 
 def Rzyx(phi: float, theta: float, psi: float) -> NDArray[np.float64]:
     """Rotation body -> NED for zyx Euler angles [rad] (Fossen Eq. 2.18)."""
-    cphi, sphi = np.cos(phi), np.sin(phi)
-    cth, sth = np.cos(theta), np.sin(theta)
-    cpsi, spsi = np.cos(psi), np.sin(psi)
-    return np.array(
-        [
-            [cpsi * cth, -spsi * cphi + cpsi * sth * sphi, spsi * sphi + cpsi * cphi * sth],
-            [spsi * cth, cpsi * cphi + sphi * sth * spsi, -cpsi * sphi + sth * spsi * cphi],
-            [-sth, cth * sphi, cth * cphi],
-        ]
-    )
+    return _k.Rzyx(float(phi), float(theta), float(psi))
 
 
 def Tzyx(phi: float, theta: float) -> NDArray[np.float64]:
@@ -69,19 +60,13 @@ def Tzyx(phi: float, theta: float) -> NDArray[np.float64]:
     SingularityError
         If |theta| = 90 deg.
     """
-    cth = _check_pitch(theta)
-    cphi, sphi = np.cos(phi), np.sin(phi)
-    tth = np.sin(theta) / cth
-    return np.array(
-        [[1.0, sphi * tth, cphi * tth], [0.0, cphi, -sphi], [0.0, sphi / cth, cphi / cth]]
-    )
+    _check_pitch(theta)
+    return _k.Tzyx(float(phi), float(theta))
 
 
 def Tzyx_inv(phi: float, theta: float) -> NDArray[np.float64]:
     """Inverse of :func:`Tzyx`; finite for every angle (Fossen Eq. 2.28)."""
-    cphi, sphi = np.cos(phi), np.sin(phi)
-    cth, sth = np.cos(theta), np.sin(theta)
-    return np.array([[1.0, 0.0, -sth], [0.0, cphi, cth * sphi], [0.0, -sphi, cth * cphi]])
+    return _k.Tzyx_inv(float(phi), float(theta))
 
 
 def J(eta: ArrayLike) -> NDArray[np.float64]:
@@ -89,11 +74,9 @@ def J(eta: ArrayLike) -> NDArray[np.float64]:
 
     J = blkdiag(Rzyx(phi, theta, psi), Tzyx(phi, theta)).
     """
-    _, _, _, phi, theta, psi = _vec(eta, 6, "eta")
-    out = np.zeros((6, 6))
-    out[:3, :3] = Rzyx(phi, theta, psi)
-    out[3:, 3:] = Tzyx(phi, theta)
-    return out
+    eta = _vec(eta, 6, "eta")
+    _check_pitch(eta[4])
+    return _k.J(eta)
 
 
 def J_inv(eta: ArrayLike) -> NDArray[np.float64]:
@@ -102,12 +85,9 @@ def J_inv(eta: ArrayLike) -> NDArray[np.float64]:
     Raises :class:`SingularityError` at |theta| = 90 deg, where J itself does
     not exist, although the formula would still be finite.
     """
-    _, _, _, phi, theta, psi = _vec(eta, 6, "eta")
-    _check_pitch(theta)
-    out = np.zeros((6, 6))
-    out[:3, :3] = Rzyx(phi, theta, psi).T
-    out[3:, 3:] = Tzyx_inv(phi, theta)
-    return out
+    eta = _vec(eta, 6, "eta")
+    _check_pitch(eta[4])
+    return _k.J_inv(eta)
 
 
 def J_dot(eta: ArrayLike, nu: ArrayLike) -> NDArray[np.float64]:
@@ -117,29 +97,8 @@ def J_dot(eta: ArrayLike, nu: ArrayLike) -> NDArray[np.float64]:
     """
     eta = _vec(eta, 6, "eta")
     nu = _vec(nu, 6, "nu")
-    phi, theta, psi = eta[3:]
-    omega = nu[3:]
-    cth = _check_pitch(theta)
-    phid, thd, _ = Tzyx(phi, theta) @ omega
-    cphi, sphi = np.cos(phi), np.sin(phi)
-    sth = np.sin(theta)
-    tth = sth / cth
-    c2 = cth * cth
-    dT = np.array(
-        [
-            [0.0, cphi * tth * phid + sphi * thd / c2, -sphi * tth * phid + cphi * thd / c2],
-            [0.0, -sphi * phid, -cphi * phid],
-            [
-                0.0,
-                (cphi * phid * cth + sphi * sth * thd) / c2,
-                (-sphi * phid * cth + cphi * sth * thd) / c2,
-            ],
-        ]
-    )
-    out = np.zeros((6, 6))
-    out[:3, :3] = Rzyx(phi, theta, psi) @ Smtrx(omega)
-    out[3:, 3:] = dT
-    return out
+    _check_pitch(eta[4])
+    return _k.J_dot(eta, nu)
 
 
 def J_inv_dot(eta: ArrayLike, nu: ArrayLike) -> NDArray[np.float64]:
@@ -150,22 +109,8 @@ def J_inv_dot(eta: ArrayLike, nu: ArrayLike) -> NDArray[np.float64]:
     """
     eta = _vec(eta, 6, "eta")
     nu = _vec(nu, 6, "nu")
-    phi, theta, psi = eta[3:]
-    omega = nu[3:]
-    phid, thd, _ = Tzyx(phi, theta) @ omega
-    cphi, sphi = np.cos(phi), np.sin(phi)
-    cth, sth = np.cos(theta), np.sin(theta)
-    dTi = np.array(
-        [
-            [0.0, 0.0, -cth * thd],
-            [0.0, -sphi * phid, -sth * sphi * thd + cth * cphi * phid],
-            [0.0, -cphi * phid, -sth * cphi * thd - cth * sphi * phid],
-        ]
-    )
-    out = np.zeros((6, 6))
-    out[:3, :3] = -Smtrx(omega) @ Rzyx(phi, theta, psi).T
-    out[3:, 3:] = dTi
-    return out
+    _check_pitch(eta[4])
+    return _k.J_inv_dot(eta, nu)
 
 
 def m2c(M: ArrayLike, nu: ArrayLike) -> NDArray[np.float64]:
@@ -177,15 +122,7 @@ def m2c(M: ArrayLike, nu: ArrayLike) -> NDArray[np.float64]:
     if M.shape != (6, 6):
         raise ParameterError(f"M must have shape (6, 6), got {M.shape}")
     nu = _vec(nu, 6, "nu")
-    Ms = 0.5 * (M + M.T)
-    a = Ms[:3, :3] @ nu[:3] + Ms[:3, 3:] @ nu[3:]
-    b = Ms[3:, :3] @ nu[:3] + Ms[3:, 3:] @ nu[3:]
-    C = np.zeros((6, 6))
-    Sa = Smtrx(a)
-    C[:3, 3:] = -Sa
-    C[3:, :3] = -Sa
-    C[3:, 3:] = -Smtrx(b)
-    return C
+    return _k.m2c(np.ascontiguousarray(M), nu)
 
 
 def gvect(W: float, B: float, theta: float, phi: float, r_bg: ArrayLike, r_bb: ArrayLike):
@@ -200,17 +137,6 @@ def gvect(W: float, B: float, theta: float, phi: float, r_bg: ArrayLike, r_bb: A
     r_bg, r_bb : array_like, shape (3,)
         Centres of gravity and buoyancy in the body frame [m].
     """
-    xg, yg, zg = _vec(r_bg, 3, "r_bg")
-    xb, yb, zb = _vec(r_bb, 3, "r_bb")
-    cth, sth = np.cos(theta), np.sin(theta)
-    cphi, sphi = np.cos(phi), np.sin(phi)
-    return np.array(
-        [
-            (W - B) * sth,
-            -(W - B) * cth * sphi,
-            -(W - B) * cth * cphi,
-            -(yg * W - yb * B) * cth * cphi + (zg * W - zb * B) * cth * sphi,
-            (zg * W - zb * B) * sth + (xg * W - xb * B) * cth * cphi,
-            -(xg * W - xb * B) * cth * sphi - (yg * W - yb * B) * sth,
-        ]
-    )
+    r_bg = _vec(r_bg, 3, "r_bg")
+    r_bb = _vec(r_bb, 3, "r_bb")
+    return _k.gvect(float(W), float(B), float(theta), float(phi), r_bg, r_bb)

@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import gnc
+from . import kernels as _k
 from ._checks import choice
 from .params import Vehicle
 from .signals import DELTA, ETA, NU, TAU
@@ -56,14 +57,17 @@ def fossen_rhs(eta, nu, tau, Delta, vehicle: Vehicle, M_inv=None,
     -------
     eta_dot, nu_dot : (6,) arrays
     """
-    Jm = gnc.J(eta)
+    choice(coriolis, "coriolis", CORIOLIS_OPTIONS)
+    choice(restoring, "restoring", RESTORING_OPTIONS)
+    eta = np.asarray(eta, dtype=float)
+    gnc.J(eta)  # shape and pitch-singularity checks
     if M_inv is None:
         M_inv = np.linalg.inv(vehicle.M)
-    C = coriolis_matrix(vehicle, nu, coriolis)
-    D = vehicle.damping(nu)
-    g = restoring_forces(vehicle, eta, restoring)
-    nu_dot = M_inv @ (tau + Jm.T @ Delta - C @ nu - D @ nu - g)
-    return Jm @ nu, nu_dot
+    return _k.fossen_rhs(eta, np.asarray(nu, dtype=float), np.asarray(tau, dtype=float),
+                         np.asarray(Delta, dtype=float), vehicle.M, np.asarray(M_inv, dtype=float),
+                         vehicle.D_lin, vehicle.D_quad, int(coriolis == "m2c"),
+                         int(restoring == "gvect"), vehicle.W, vehicle.B, vehicle.r_bg,
+                         vehicle.r_bb)
 
 
 def fossen_plant(vehicle: Vehicle, *, coriolis: str = "zero", restoring: str = "zero",

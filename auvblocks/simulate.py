@@ -1,16 +1,22 @@
 """Scenarios and event-exact simulation of the closed loop.
 
 python-control has no event handling, so :func:`simulate` integrates the
-diagram piecewise between event times (the reference's corners, fault onsets),
-restarting the solver at each one, and joins the pieces into one
+closed loop piecewise between event times (the reference's corners, fault
+onsets), restarting the solver at each one, and joins the pieces into one
 ``TimeResponseData``. At an event time the response holds two samples: the
 value just before and just after.
+
+Two equivalent systems can be integrated (``Scenario.path``): ``"fused"`` (the
+default), one compiled system from :func:`auvblocks.fused.fused_closed_loop`,
+or ``"diagram"``, the ten-block ``ct.interconnect`` of
+:func:`auvblocks.closed_loop`. They have the same states, inputs and outputs
+and give the same trajectories; the fused one is about 50-100 times faster.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import control as ct
 import numpy as np
@@ -22,14 +28,18 @@ from .controllers import CONTROLLERS
 from .diagram import ALLOCATIONS, closed_loop
 from .exceptions import AuvblocksError, ParameterError, SimulationError
 from .faults import FAULTS, FaultSchedule
+from .fused import FusedLoop, fused_closed_loop
 from .params import Gains, Vehicle, paper_gains, paper_vehicle
 from .plant import CORIOLIS_OPTIONS, RESTORING_OPTIONS
 from .reference import Trajectory, ramp_reference
 
-__all__ = ["Scenario", "SolverOptions", "simulate", "paper_scenarios", "SOLVERS",
-           "event_times"]
+__all__ = ["Scenario", "SolverOptions", "simulate", "paper_scenarios", "SOLVERS", "PATHS",
+           "event_times", "default_solver"]
 
 SOLVERS = ("Radau", "BDF", "LSODA", "RK45", "DOP853", "RK23")
+
+#: How a scenario's closed loop is built: one compiled system, or the block diagram.
+PATHS = ("fused", "diagram")
 
 
 @dataclass(frozen=True)
@@ -54,6 +64,16 @@ class SolverOptions:
             self.max_step) else None
 
 
+def default_solver(controller: str) -> SolverOptions:
+    """The integrator settings :class:`Scenario` uses unless told otherwise.
+
+    Chosen by measurement (``analysis/solver_study.md``): accuracy against a
+    tight-tolerance reference and cost, per controller.
+    """
+    choice(controller, "controller", CONTROLLERS)
+    return SolverOptions()
+
+
 @dataclass(frozen=True)
 class Scenario:
     """One simulation: controller, fault, reference, horizon and solver.
@@ -75,11 +95,16 @@ class Scenario:
         Default: Table 2.
     coriolis, restoring : str
         Plant/controller model options (default: zero, as in the paper).
-    solver : SolverOptions
+    solver : SolverOptions, optional
+        Default: :func:`default_solver` for the controller (chosen by the solver
+        study, ``analysis/solver_study.md``).
     dt : float
         Output sampling interval [s].
     name : str
         A label (the paper's scenarios are ``baseline_aft`` etc.).
+    path : {"fused", "diagram"}
+        Integrate the compiled single system (default) or the block diagram;
+        the two are equivalent (same states, outputs and trajectories).
     """
 
     controller: str = "baseline"
@@ -93,9 +118,10 @@ class Scenario:
     gains: Gains | None = None
     coriolis: str = "zero"
     restoring: str = "zero"
-    solver: SolverOptions = field(default_factory=SolverOptions)
+    solver: SolverOptions | None = None
     dt: float = 0.05
     name: str = ""
+    path: str = "fused"
 
     def __post_init__(self):
         choice(self.controller, "controller", CONTROLLERS)
@@ -119,6 +145,9 @@ class Scenario:
             raise ParameterError(f"vehicle must be a Vehicle, got {self.vehicle!r}")
         if self.gains is not None and not isinstance(self.gains, Gains):
             raise ParameterError(f"gains must be a Gains, got {self.gains!r}")
+        choice(self.path, "path", PATHS)
+        if self.solver is None:
+            object.__setattr__(self, "solver", default_solver(self.controller))
         if not isinstance(self.solver, SolverOptions):
             raise ParameterError(f"solver must be a SolverOptions, got {self.solver!r}")
         if not self.name:
@@ -132,14 +161,24 @@ class Scenario:
     def trajectory(self) -> Trajectory:
         return ramp_reference() if self.reference is None else self.reference
 
-    def system(self) -> ct.InterconnectedSystem:
-        """The closed loop of this scenario (Figure 5)."""
-        return closed_loop(controller=self.controller, allocation=self.allocation,
-                           actuator_model=self.actuator_model,
-                           vehicle=self.vehicle or paper_vehicle(),
-                           gains=self.gains or paper_gains(), reference=self.trajectory,
-                           faults=self.faults, coriolis=self.coriolis,
-                           restoring=self.restoring, name=self.name)
+    def system(self, path: str | None = None) -> ct.NonlinearIOSystem:
+        """The closed loop of this scenario (Figure 5).
+
+        Parameters
+        ----------
+        path : {"fused", "diagram"}, optional
+            Default: ``self.path``. ``"fused"`` gives one compiled ``ct.nlsys``
+            (:func:`auvblocks.fused.fused_closed_loop`), ``"diagram"`` the
+            ``ct.interconnect`` of the ten blocks; both take the same options.
+        """
+        path = self.path if path is None else choice(path, "path", PATHS)
+        build = fused_closed_loop if path == "fused" else closed_loop
+        return build(controller=self.controller, allocation=self.allocation,
+                     actuator_model=self.actuator_model,
+                     vehicle=self.vehicle or paper_vehicle(),
+                     gains=self.gains or paper_gains(), reference=self.trajectory,
+                     faults=self.faults, coriolis=self.coriolis,
+                     restoring=self.restoring, name=self.name)
 
 
 def paper_scenarios(actuator_model: str = "filter_then_saturate", **kwargs) -> dict[str, Scenario]:
@@ -210,8 +249,11 @@ def simulate(scenario: Scenario, *, system: ct.NonlinearIOSystem | None = None,
     ----------
     scenario : Scenario
     system : ct.NonlinearIOSystem, optional
-        The closed loop to integrate; default ``scenario.system()``. Any system
-        with the inputs and outputs of :func:`auvblocks.closed_loop` works.
+        The closed loop to integrate; default ``scenario.system()`` (fused or
+        diagram, by ``scenario.path``). Any system with the inputs and outputs
+        of :func:`auvblocks.closed_loop` works; a system made by
+        :func:`auvblocks.fused.fused_closed_loop` is integrated through its
+        compiled kernel directly.
     disturbance : callable, optional
         ``disturbance(t) -> (6,)`` inertial disturbance Delta [N, N m]; default 0.
 
@@ -232,16 +274,20 @@ def simulate(scenario: Scenario, *, system: ct.NonlinearIOSystem | None = None,
         def disturbance(t):
             return zero
 
+    fused = getattr(sys, "fused", None)
+    fused = fused if isinstance(fused, FusedLoop) else None
     events = event_times(scenario)
     switches = _limit_switches(sys, scenario) if opts.limit_events else []
     x = np.zeros(sys.nstates)
     ts, xs, nfev, nswitch = [], [], 0, 0
     start = time.perf_counter()
 
-    def rhs(t, xx):
-        return sys.dynamics(t, xx, disturbance(t))
-
     for a, b in zip(events[:-1], events[1:]):
+        if fused is not None:
+            rhs = fused.segment_rhs(a, b, disturbance)
+        else:
+            def rhs(t, xx):
+                return sys.dynamics(t, xx, disturbance(t))
         grid = _segment_grid(a, b, scenario.dt)
         t0, done = a, 0
         sides = [1.0 if abs(x[i]) >= lim else -1.0 for i, lim in switches]
@@ -284,13 +330,18 @@ def simulate(scenario: Scenario, *, system: ct.NonlinearIOSystem | None = None,
                     f"actuator_model='saturate_then_filter'")
     t = np.concatenate(ts)
     X = np.concatenate(xs, axis=1)
-    U = np.stack([disturbance(tk) for tk in t], axis=1)
-    Y = np.stack([sys.output(tk, X[:, k], U[:, k]) for k, tk in enumerate(t)], axis=1)
+    U = np.stack([np.asarray(disturbance(tk), dtype=float) for tk in t], axis=1)
     # At an event the sample just after must see the post-event signals: outputs are
     # evaluated with the time nudged into the segment that the sample belongs to.
-    first = np.cumsum([len(s) for s in ts])[:-1]
-    for k in first:
-        Y[:, k] = sys.output(np.nextafter(t[k], np.inf), X[:, k], U[:, k])
+    first = np.cumsum([len(seg) for seg in ts])[:-1]
+    if fused is not None:
+        t_signals = t.copy()
+        t_signals[first] = np.nextafter(t[first], np.inf)
+        Y = fused.outputs(t, X, U, signal_times=t_signals)
+    else:
+        Y = np.stack([sys.output(tk, X[:, k], U[:, k]) for k, tk in enumerate(t)], axis=1)
+        for k in first:
+            Y[:, k] = sys.output(np.nextafter(t[k], np.inf), X[:, k], U[:, k])
     wall = time.perf_counter() - start
     resp = ct.TimeResponseData(t, Y, X, U, output_labels=sys.output_labels,
                                state_labels=sys.state_labels, input_labels=sys.input_labels,
