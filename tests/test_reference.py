@@ -1,0 +1,144 @@
+"""Reference trajectories: the paper's ramp with corner pulses, and the minimum-jerk dive."""
+
+import math
+
+import numpy as np
+import pytest
+
+from auvblocks.exceptions import ParameterError
+from auvblocks.reference import (MinimumJerkReference, RampReference, Trajectory,
+                                 ramp_reference, reference_block, smooth_reference)
+from auvblocks.signals import ETA_D, ETA_D_DDOT, ETA_D_DOT
+
+RAMP = ramp_reference()            # 50 m in 5 s, 0.01 s pulses
+NO_CORNERS = ramp_reference(corner="none")
+SMOOTH = smooth_reference()        # minimum jerk, 50 m in 5 s
+
+
+@pytest.mark.parametrize("t, z, zd, zdd", [
+    (-1.0, 0.0, 0.0, 0.0),         # before the start: at rest
+    (0.0, 0.0, 10.0, 1000.0),      # first pulse: +10 m/s over 0.01 s
+    (0.005, 0.05, 10.0, 1000.0),
+    (0.01, 0.1, 10.0, 0.0),        # pulse ends at t = w
+    (2.5, 25.0, 10.0, 0.0),        # z_d = 10 t on the ramp
+    (4.999, 49.99, 10.0, 0.0),
+    (5.0, 50.0, 0.0, -1000.0),     # second pulse starts at the corner
+    (5.009, 50.0, 0.0, -1000.0),
+    (5.01, 50.0, 0.0, 0.0),
+    (100.0, 50.0, 0.0, 0.0),       # hold
+])
+def test_ramp_values(t, z, zd, zdd):
+    got = RAMP.heave(t)
+    # 10 t is exact to a few ulp; the pulse height 10/0.01 likewise
+    np.testing.assert_allclose(got, (z, zd, zdd), rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("t", [-1.0, 0.0, 0.005, 2.5, 5.0, 5.005, 50.0])
+def test_ramp_without_corners_has_no_acceleration(t):
+    assert NO_CORNERS.heave(t)[2] == 0.0
+    assert NO_CORNERS.heave(t)[:2] == RAMP.heave(t)[:2]
+
+
+@pytest.mark.parametrize("t", [0.5, 1.0, 2.5, 4.9, 5.5, 20.0])
+def test_ramp_rate_is_the_derivative_of_position(t):
+    h = 1e-4  # z_d is linear on each side of the corners: the difference is exact
+    z = [RAMP.heave(t + h)[0], RAMP.heave(t - h)[0]]
+    assert (z[0] - z[1]) / (2 * h) == pytest.approx(RAMP.heave(t)[1], rel=1e-9, abs=1e-9)
+
+
+@pytest.mark.parametrize("a, b, area", [
+    (0.0, 0.01, 10.0),    # the first pulse carries the +10 m/s step
+    (5.0, 5.01, -10.0),   # the second the -10 m/s step
+    (0.0, 6.0, 0.0),      # net: rest to rest
+])
+def test_corner_pulses_carry_the_rate_steps(a, b, area):
+    # Midpoint rule on 1e4 panels, aligned with the pulse edges: exact for a rectangle
+    # up to round-off in the sum (~1e-10).
+    n = 10_000
+    t = a + (np.arange(n) + 0.5) * (b - a) / n
+    integral = sum(RAMP.heave(tk)[2] for tk in t) * (b - a) / n
+    assert integral == pytest.approx(area, abs=1e-8)
+
+
+@pytest.mark.parametrize("width", [0.005, 0.1, 0.3])
+def test_pulse_width_keeps_the_area(width):
+    ref = ramp_reference(pulse_width=width)
+    assert ref.heave(width / 2)[2] * width == pytest.approx(10.0, rel=1e-12)
+    assert ref.heave(5.0 + width / 2)[2] * width == pytest.approx(-10.0, rel=1e-12)
+    assert ref.events == (0.0, width, 5.0, 5.0 + width)
+
+
+def test_ramp_events():
+    assert RAMP.events == (0.0, 0.01, 5.0, 5.01)
+    assert NO_CORNERS.events == (0.0, 5.0)
+
+
+@pytest.mark.parametrize("t, z", [(0.0, 0.0), (2.5, 25.0), (5.0, 50.0), (10.0, 50.0)])
+def test_minimum_jerk_values(t, z):
+    # symmetric about T/2: z_d(T/2) = depth/2 exactly (10/8 - 15/16 + 6/32 = 1/2)
+    assert SMOOTH.heave(t)[0] == pytest.approx(z, rel=1e-12, abs=1e-12)
+
+
+@pytest.mark.parametrize("t", [0.0, 5.0, -1.0, 7.0])
+def test_minimum_jerk_is_at_rest_at_both_ends(t):
+    z, zd, zdd = SMOOTH.heave(t)
+    assert (zd, zdd) == (0.0, 0.0)
+
+
+@pytest.mark.parametrize("t", [0.3, 1.0, 2.5, 3.7, 4.9])
+def test_minimum_jerk_derivatives_by_finite_differences(t):
+    h = 1e-5
+    z = lambda tt: SMOOTH.heave(tt)[0]  # noqa: E731
+    zd = lambda tt: SMOOTH.heave(tt)[1]  # noqa: E731
+    # Central differences: truncation h^2 |z'''| / 6 <= 1e-10 * 24 / 6 ~ 4e-10 (|z'''| <=
+    # 60 depth / T^3 = 24), round-off eps |z| / h ~ 1e-9; tolerance 1e-6 absolute.
+    assert (z(t + h) - z(t - h)) / (2 * h) == pytest.approx(zd(t), abs=1e-6)
+    assert (zd(t + h) - zd(t - h)) / (2 * h) == pytest.approx(SMOOTH.heave(t)[2], abs=1e-6)
+
+
+def test_minimum_jerk_peak_rate():
+    # z_d_dot peaks at T/2: depth * 30/16 / T = 1.875 * 50 / 5 = 18.75 m/s
+    assert SMOOTH.heave(2.5)[1] == pytest.approx(18.75, rel=1e-12)
+    assert SMOOTH.heave(2.5)[2] == pytest.approx(0.0, abs=1e-12)
+
+
+@pytest.mark.parametrize("traj", [RAMP, SMOOTH], ids=["ramp", "smooth"])
+@pytest.mark.parametrize("t", [0.005, 2.0, 5.005, 30.0])
+def test_call_puts_heave_in_the_z_slots(traj, t):
+    out = traj(t)
+    assert out.shape == (18,)
+    np.testing.assert_array_equal(out[[2, 8, 14]], traj.heave(t))
+    np.testing.assert_array_equal(np.delete(out, [2, 8, 14]), 0.0)
+
+
+@pytest.mark.parametrize("traj", [RAMP, SMOOTH], ids=["ramp", "smooth"])
+def test_reference_block(traj):
+    sys = reference_block(traj)
+    assert sys.ninputs == 0 and sys.nstates == 0
+    assert list(sys.output_labels) == list(ETA_D + ETA_D_DOT + ETA_D_DDOT)
+    for t in (0.005, 2.0, 5.005):
+        np.testing.assert_array_equal(sys.output(t, [], []), traj(t))
+
+
+def test_reference_block_rejects_a_non_trajectory():
+    with pytest.raises(TypeError, match="Trajectory"):
+        reference_block(lambda t: np.zeros(18))
+
+
+@pytest.mark.parametrize("make, match", [
+    (lambda: RampReference(depth=0.0), "depth"),
+    (lambda: RampReference(depth=math.nan), "depth"),
+    (lambda: RampReference(ramp_time=-5.0), "ramp_time"),
+    (lambda: RampReference(corner="impulse"), "corner"),
+    (lambda: RampReference(pulse_width=0.0), "pulse_width"),
+    (lambda: RampReference(pulse_width=3.0), "pulse_width"),  # > ramp_time / 2
+    (lambda: MinimumJerkReference(duration=0.0), "duration"),
+    (lambda: MinimumJerkReference(depth=-50.0), "depth"),
+])
+def test_bad_reference_parameters_raise(make, match):
+    with pytest.raises(ParameterError, match=match):
+        make()
+
+
+def test_trajectories_are_trajectories():
+    assert isinstance(RAMP, Trajectory) and isinstance(SMOOTH, Trajectory)
