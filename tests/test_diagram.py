@@ -1,0 +1,179 @@
+"""The Figure 5 diagram: wiring by name, consistency of its signals, refusal of bad graphs."""
+
+# ruff: noqa: N806
+
+import control as ct
+import numpy as np
+import pytest
+
+from auvblocks.actuators import ACTUATOR_MODELS
+from auvblocks.allocation import actuator_forces, allocation_matrix, pseudo_inverse_matrix
+from auvblocks.controllers import pid_law, saturation_aware_law
+from auvblocks.diagram import (ALLOCATIONS, DIAGRAM_OUTPUTS, checked_interconnect,
+                               closed_loop, default_allocation, diagram_blocks)
+from auvblocks.exceptions import ParameterError, SignalError
+from auvblocks.faults import FaultSchedule
+from auvblocks.params import paper_gains, paper_vehicle
+from auvblocks.reference import ramp_reference, smooth_reference
+from auvblocks.signals import DELTA, ETA, NU, RATES
+
+V, G = paper_vehicle(), paper_gains()
+CONFIGS = [(c, a, m) for c in ("baseline", "proposed") for a in ALLOCATIONS
+           for m in ACTUATOR_MODELS]
+
+
+@pytest.fixture(scope="module")
+def systems():
+    """Every configuration built once (building is the slow part)."""
+    return {cfg: closed_loop(controller=cfg[0], allocation=cfg[1], actuator_model=cfg[2])
+            for cfg in CONFIGS}
+
+
+@pytest.mark.parametrize("cfg", CONFIGS, ids=["-".join(c) for c in CONFIGS])
+def test_closed_loop_signals(systems, cfg):
+    sys = systems[cfg]
+    assert isinstance(sys, ct.InterconnectedSystem)
+    assert list(sys.input_labels) == list(DELTA)
+    assert list(sys.output_labels) == list(DIAGRAM_OUTPUTS)
+    # 12 plant states, 2 per actuator, 6 disturbance-estimate states
+    assert sys.nstates == 12 + 3 * 2 + 6
+
+
+@pytest.mark.parametrize("cfg", CONFIGS, ids=["-".join(c) for c in CONFIGS])
+def test_rest_on_a_resting_reference_is_an_equilibrium(cfg):
+    # The minimum-jerk reference is at rest at t = 0 (z_d = z_d_dot = z_d_ddot = 0), so
+    # zero state must give zero derivative: the wiring injects nothing by itself.
+    sys = closed_loop(controller=cfg[0], allocation=cfg[1], actuator_model=cfg[2],
+                      reference=smooth_reference())
+    np.testing.assert_array_equal(sys.dynamics(0.0, np.zeros(sys.nstates), np.zeros(6)), 0.0)
+
+
+def test_ramp_start_drives_the_heave_thrusters(systems):
+    # Control case: the paper's ramp starts at 10 m/s, so at rest the controller commands
+    # heave and the thruster filters start moving (their xi_ddot = u / a2 > 0).
+    sys = systems[("baseline", "nominal", "filter_then_saturate")]
+    dx = sys.dynamics(0.0, np.zeros(sys.nstates), np.zeros(6))
+    idx = {n: i for i, n in enumerate(sys.state_labels)}
+    assert dx[idx["act_f_xi_dot"]] > 0 and dx[idx["act_a_xi_dot"]] > 0
+
+
+def _idx(labels):
+    return {n: i for i, n in enumerate(labels)}
+
+
+@pytest.mark.parametrize("controller, allocation, fault, t", [
+    ("baseline", "nominal", None, 2.0),
+    ("baseline", "nominal", "aft", 12.0),
+    ("proposed", "fault_tolerant", "aft", 12.0),
+    ("proposed", "fault_tolerant", "surface", 12.0),
+    ("proposed", "pseudo_inverse", "surface", 12.0),
+    ("proposed", "fault_tolerant", "surface", 7.0),   # before the fault
+])
+def test_signals_are_consistent_across_the_blocks(controller, allocation, fault, t):
+    """At an arbitrary state, every diagram output equals its block's formula."""
+    ref = ramp_reference()
+    sched = FaultSchedule(fault, 10.0)
+    sys = closed_loop(controller=controller, allocation=allocation, reference=ref,
+                      faults=sched)
+    sx, so = _idx(sys.state_labels), _idx(sys.output_labels)
+    rng = np.random.default_rng(1)
+    x = np.zeros(sys.nstates)
+    eta = np.r_[0.5, -0.2, 30.0, 0.05, -0.1, 0.02]
+    nu = np.r_[0.1, 0.0, 0.5, 0.01, -0.02, 0.0]
+    for k, n in enumerate(ETA + NU):
+        x[sx[f"plant_{n}"]] = np.r_[eta, nu][k]
+    xi = np.array([49.9, 60.0, 12.0])  # front near its limit, aft beyond, surface inside
+    xi_dot = rng.normal(size=3)
+    for k, w in enumerate("fay"):
+        x[sx[f"act_{w}_xi"]], x[sx[f"act_{w}_xi_dot"]] = xi[k], xi_dot[k]
+    y = sys.output(t, x, np.zeros(6))
+    get = lambda *names: np.array([y[so[n]] for n in names])  # noqa: E731
+
+    health = sched.health(t)
+    delta = {(1, 1, 1): 0, (1, 0, 1): 1, (1, 1, 0): 2}[tuple(health.astype(int))]
+    np.testing.assert_array_equal(get("health_f", "health_a", "health_y"), health)
+    assert get("delta")[0] == delta
+
+    # actuators ("filter, then saturate"): clipped outputs, zero when failed
+    F = np.clip(xi, -V.limits, V.limits) * health
+    F_dot = np.where(np.abs(xi) < V.limits, xi_dot, 0.0) * health
+    np.testing.assert_array_equal(get("F_f", "F_a", "M_y"), F)
+    np.testing.assert_array_equal(get("F_f_dot", "F_a_dot", "M_y_dot"), F_dot)
+
+    # actuator map (Eq. 13)
+    np.testing.assert_allclose(get("tau_X", "tau_Y", "tau_Z", "tau_K", "tau_M", "tau_N"),
+                               actuator_forces(F, V.L_f, V.L_a), rtol=1e-14, atol=1e-14)
+
+    # controller: the law evaluated on the plant's states and the reference
+    r = ref(t)
+    args = (eta, nu, r[:6], r[6:12], r[12:], np.zeros(6))
+    if controller == "baseline":
+        tau_c, _ = pid_law(*args, V, G)
+    else:
+        tau_c, _ = saturation_aware_law(*args, F, F_dot, V, G)
+    np.testing.assert_allclose(get("tauc_X", "tauc_Y", "tauc_Z", "tauc_K", "tauc_M",
+                                   "tauc_N"), tau_c, rtol=1e-12, atol=1e-12)
+
+    # allocation: nominal ignores delta; the switched ones use it
+    matrix = {"nominal": lambda d: allocation_matrix(0, V.L_f, V.L_a),
+              "fault_tolerant": lambda d: allocation_matrix(d, V.L_f, V.L_a),
+              "pseudo_inverse": lambda d: pseudo_inverse_matrix(d, V.L_f, V.L_a)}[allocation]
+    np.testing.assert_allclose(get("u_f", "u_a", "u_y"),
+                               matrix(delta) @ tau_c[[2, 4]], rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(get(*ETA), eta)
+    np.testing.assert_array_equal(get(*NU), nu)
+
+
+# ------------------------------------------------------------ refused graphs ------
+def _outputs_without(blocks):
+    produced = {n for b in blocks.values() for n in b.output_labels}
+    return [n for n in DIAGRAM_OUTPUTS if n in produced]
+
+
+def test_complete_block_list_is_accepted():
+    # Control case for the test below: the same call with every block raises nothing.
+    blocks = diagram_blocks(controller="proposed")
+    sys = checked_interconnect(blocks.values(), inputs=DELTA, outputs=_outputs_without(blocks))
+    assert sys.nstates == 24
+
+
+@pytest.mark.parametrize("missing, signal", [
+    ("detector", "allocation.delta"),
+    ("reference", "controller.z_d"),
+    ("actuator_map", "plant.tau_Z"),
+    ("faults", "act_a.health_a"),
+    ("act_y", "actuator_map.M_y"),
+    ("allocation", "act_f.u_f"),
+])
+def test_missing_block_leaves_an_unconnected_signal(missing, signal):
+    blocks = diagram_blocks(controller="proposed")
+    blocks.pop(missing)
+    with pytest.raises(SignalError, match=signal.replace(".", r"\.")):
+        checked_interconnect(blocks.values(), inputs=DELTA, outputs=_outputs_without(blocks))
+
+
+def test_unused_output_is_an_error():
+    # All blocks present, but the actuator rates (used only by the proposed law) are
+    # neither connected nor listed as outputs with the baseline controller.
+    blocks = diagram_blocks(controller="baseline")
+    outputs = [n for n in DIAGRAM_OUTPUTS if n not in RATES]
+    with pytest.raises(SignalError, match="F_a_dot"):
+        checked_interconnect(blocks.values(), inputs=DELTA, outputs=outputs)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"controller": "pid"}, "controller"),
+    ({"allocation": "least_squares"}, "allocation"),
+    ({"actuator_model": "ideal"}, "actuator_model"),
+    ({"coriolis": "on"}, "coriolis"),
+    ({"restoring": "on"}, "restoring"),
+])
+def test_bad_options_raise(kwargs, match):
+    with pytest.raises(ParameterError, match=match):
+        closed_loop(**kwargs)
+
+
+@pytest.mark.parametrize("controller, allocation", [("baseline", "nominal"),
+                                                    ("proposed", "fault_tolerant")])
+def test_default_allocation_is_the_papers_pairing(controller, allocation):
+    assert default_allocation(controller) == allocation
