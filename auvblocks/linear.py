@@ -250,7 +250,7 @@ def _classify_states(A: NDArray, B: NDArray, f0: NDArray, tol: float = 1e-10):
 
 def operating_point(diagram: ct.InterconnectedSystem, kind: str = "hover",
                     depth: float = 50.0, speed: float | None = None, *,
-                    tol: float = 1e-8) -> OperatingPoint:
+                    tol: float = 1e-7) -> OperatingPoint:
     """Hover or level flight of a closed-loop diagram, by ``ct.find_operating_point``.
 
     Parameters
@@ -318,7 +318,8 @@ def operating_point(diagram: ct.InterconnectedSystem, kind: str = "hover",
                                 category=UserWarning)
         res = ct.find_operating_point(diagram, x0, u0, state_indices=fixed,
                                       input_indices=list(range(diagram.ninputs)),
-                                      deriv_indices=free, return_result=True)
+                                      deriv_indices=free, return_result=True,
+                                      root_kwargs={"options": {"xtol": 1e-13}})
     x, u = np.asarray(res.states, float), np.asarray(res.inputs, float)
     f = diagram._rhs(0.0, x, u)
     residual = float(np.max(np.abs(f[free]))) if free else 0.0
@@ -673,8 +674,8 @@ def loop_margins(L: ct.StateSpace, omega: NDArray | None = None) -> LoopMargins:
     if not L.issiso():
         resp = frequency_response(L, omega)  # (n, n, len(omega))
         n = L.ninputs
-        ms = max(float(np.linalg.svd(np.linalg.inv(np.eye(n) + resp[:, :, k]),
-                                     compute_uv=False)[0]) for k in range(len(omega)))
+        S = np.linalg.inv(np.eye(n)[None] + np.moveaxis(resp, 2, 0))  # (k, n, n)
+        ms = float(np.max(np.linalg.svd(S, compute_uv=False)[:, 0]))
         try:
             dm, dgm, dpm = ct.disk_margins(L, omega, skew=0.0)
             note = ""
