@@ -1,0 +1,83 @@
+"""Campaign throughput and worker memory of ``auvblocks.sweep`` on this machine.
+
+Runs paper-length (300 s) fault scenarios through :func:`auvblocks.sweep.sweep`
+on local processes and on a ``distributed.LocalCluster`` with one and with two
+workers, and prints scenarios per minute, the 2-worker / 1-worker Dask ratio and
+the peak RSS each worker reached. Not a test: numbers depend on the machine.
+
+    python analysis/campaign_throughput.py [--quick] [--controller baseline]
+        [--cases N] [--json FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+from auvblocks.sweep import monte_carlo, sweep
+
+OUT = Path(__file__).parent / "out"
+
+
+def _cases(controller: str, n: int) -> list[dict]:
+    """``n`` distinct paper-length cases: aft/surface faults at seeded perturbations."""
+    per = max(1, -(-n // 2))
+    return monte_carlo(per, seed=1, controller=controller, fault=["aft", "surface"],
+                       fault_time=50.0)[:n]
+
+
+def _timed(cases, executor=None, workers=None) -> dict:
+    start = time.perf_counter()
+    df = sweep(cases, executor, progress=False, max_workers=workers)
+    wall = time.perf_counter() - start
+    peak = df.groupby("worker_pid")["worker_rss_mb"].agg(["first", "max"])
+    return {"cases": len(df), "failed": int((df["status"] != "ok").sum()), "wall_s": wall,
+            "per_minute": 60.0 * len(df) / wall,
+            "mean_case_s": float(df["wall_time_s"].mean()),
+            "rss_first_mb": peak["first"].round(1).tolist(),
+            "rss_peak_mb": peak["max"].round(1).tolist()}
+
+
+def _dask(cases, n_workers: int) -> dict:
+    from distributed import Client, LocalCluster
+
+    with LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster, Client(cluster) as client:
+        client.run(lambda: __import__("auvblocks.sweep"))  # warm the imports
+        return _timed(cases, client.get_executor())
+
+
+def main(argv: list[str] | None = None) -> dict:
+    """Measure and print; return the numbers."""
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--quick", action="store_true", help="a few cases only")
+    p.add_argument("--controller", action="append", choices=["baseline", "proposed"])
+    p.add_argument("--cases", type=int, default=200, help="cases per measurement (200)")
+    p.add_argument("--no-dask", action="store_true")
+    p.add_argument("--json", type=Path, default=OUT / "campaign_throughput.json")
+    args = p.parse_args(argv)
+    n = 6 if args.quick else args.cases
+    results = {}
+    for controller in args.controller or ["baseline", "proposed"]:
+        cases = _cases(controller, n)
+        sweep(cases[:2], progress=False)  # numba caches, imports
+        r = {"local_2proc": _timed(cases, workers=2)}
+        if not args.no_dask:
+            r["dask_1worker"] = _dask(cases, 1)
+            r["dask_2worker"] = _dask(cases, 2)
+            r["dask_ratio_2_over_1"] = (r["dask_2worker"]["per_minute"]
+                                        / r["dask_1worker"]["per_minute"])
+        results[controller] = r
+        for k, v in r.items():
+            print(controller, k, v if not isinstance(v, dict) else
+                  f"{v['cases']} cases, {v['per_minute']:.0f}/min, "
+                  f"peak RSS {v['rss_peak_mb']} MB, failed {v['failed']}")
+    args.json.parent.mkdir(parents=True, exist_ok=True)
+    args.json.write_text(json.dumps(results, indent=2))
+    return results
+
+
+if __name__ == "__main__":
+    main()
