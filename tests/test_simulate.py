@@ -1,0 +1,199 @@
+"""Scenarios and simulate(), through the public API: validation of scenarios, the
+five paper scenarios, and event exactness (a fault moved by 1 ms moves the response)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from auvblocks import (ParameterError, Scenario, SolverOptions, paper_gains, paper_scenarios,
+                       simulate)
+
+
+def _nan_in(field, index=None):
+    g = paper_gains()
+    if index is None:
+        return lambda: g.replace(**{field: math.nan})
+    vec = getattr(g, field).copy()
+    vec[index] = math.nan
+    return lambda: g.replace(**{field: vec})
+
+
+#: (scenario fields, field named in the message, value quoted in the message)
+BAD_SCENARIOS = [
+    ({"fault": "aft", "fault_time": -1.0}, "fault_time", "-1.0"),
+    ({"fault": None, "fault_time": -0.5}, "fault_time", "-0.5"),
+    ({"fault": "aft", "fault_time": math.nan}, "fault_time", "nan"),
+    ({"fault": "aft", "fault_time": 300.0}, "fault_time", "300.0"),       # at the horizon
+    ({"fault": "surface", "fault_time": 400.0}, "fault_time", "400.0"),   # after it
+    ({"fault": "aft", "fault_time": 20.0, "duration": 10.0}, "fault_time", "20.0"),
+    ({"actuator_model": "filter-then-saturate"}, "actuator_model", "filter-then-saturate"),
+    ({"actuator_model": "ideal"}, "actuator_model", "ideal"),
+    ({"controller": "pid"}, "controller", "pid"),
+    ({"controller": "Proposed"}, "controller", "Proposed"),
+    ({"fault": "rudder"}, "fault", "rudder"),
+    ({"allocation": "least_squares"}, "allocation", "least_squares"),
+    ({"duration": 0.0}, "duration", "0.0"),
+    ({"duration": math.nan}, "duration", "nan"),
+    ({"dt": -0.05}, "dt", "-0.05"),
+    ({"gains": {"Kp": [0, 0, 1, 0, 10, 0]}}, "gains", "Kp"),
+]
+
+
+@pytest.mark.parametrize("fields, name, value", BAD_SCENARIOS,
+                         ids=[f"{n}={v}" for _, n, v in BAD_SCENARIOS])
+def test_bad_scenario_raises_naming_the_field(fields, name, value):
+    with pytest.raises(ParameterError) as info:
+        Scenario(**fields)
+    msg = str(info.value)
+    assert name in msg and value in msg
+
+
+@pytest.mark.parametrize("make_gains, name", [
+    (_nan_in("Kp", 4), "Gains.Kp"),
+    (_nan_in("Kd", 2), "Gains.Kd"),
+    (_nan_in("Lambda", 4), "Gains.Lambda"),
+    (_nan_in("gamma"), "Gains.gamma"),
+    (_nan_in("k_y"), "Gains.k_y"),
+    (_nan_in("lam"), "Gains.lam"),
+], ids=lambda v: v if isinstance(v, str) else "")
+def test_nan_in_a_gain_raises_before_any_simulation(make_gains, name):
+    # The gains are validated when made, so no Scenario can hold a NaN gain.
+    with pytest.raises(ParameterError, match=rf"{name}.*nan"):
+        Scenario(controller="proposed", gains=make_gains())
+
+
+@pytest.mark.parametrize("fields", [
+    {"fault": "aft", "fault_time": 299.9},
+    {"fault": "surface", "fault_time": 0.0},
+    {"fault": None, "fault_time": 0.0},
+    {"controller": "proposed", "actuator_model": "saturate_then_filter"},
+])
+def test_valid_scenarios_are_accepted(fields):
+    # Control case for the tables above: the boundary values that are allowed.
+    sc = Scenario(**fields)
+    for k, v in fields.items():
+        assert getattr(sc, k) == v
+
+
+PAPER = {
+    "baseline_none": ("baseline", None, 0.0),
+    "baseline_aft": ("baseline", "aft", 50.0),
+    "baseline_surface": ("baseline", "surface", 25.0),
+    "proposed_aft": ("proposed", "aft", 50.0),
+    "proposed_surface": ("proposed", "surface", 25.0),
+}
+
+
+@pytest.mark.parametrize("model", ["filter_then_saturate", "saturate_then_filter"])
+def test_paper_scenarios(model):
+    scenarios = paper_scenarios(model)
+    assert list(scenarios) == list(PAPER)
+    for key, (controller, fault, fault_time) in PAPER.items():
+        sc = scenarios[key]
+        assert (sc.controller, sc.fault, sc.name, sc.actuator_model) == \
+            (controller, fault, key, model)
+        if fault is not None:
+            assert sc.fault_time == fault_time
+        assert sc.duration == 300.0  # the horizon that reproduces the paper's RMS
+
+
+def test_paper_scenarios_pass_fields_through_and_validate():
+    assert {s.duration for s in paper_scenarios(duration=60.0).values()} == {60.0}
+    with pytest.raises(ParameterError, match="actuator_model"):
+        paper_scenarios("printed")
+    with pytest.raises(ParameterError, match="fault_time"):
+        paper_scenarios(duration=40.0)  # the aft faults at 50 s fall after the horizon
+
+
+# ------------------------------------------------------- event exactness ---------
+# A short window around a fault at 0.5 s, sampled every 0.1 ms, at tight tolerances so
+# that solver noise (~1e-16 rad here, measured) is far below the deviation threshold.
+TIGHT = SolverOptions(rtol=1e-10, atol=1e-12)
+DT = 1e-4            # [s] output sampling
+T_FAULT = 0.5        # [s]
+SHIFT = 1e-3         # [s] the fault is moved by 1 ms
+HORIZON = 0.56       # [s]
+TINY = 1e-9          # [rad] "first deviation" threshold: 1e7 x the pre-fault noise
+
+
+def _theta(resp):
+    return resp.outputs[list(resp.output_labels).index("theta")]
+
+
+def _first_deviation(resp, reference):
+    """First time |theta - theta_ref| > TINY, interpolated between samples."""
+    d = np.abs(_theta(resp) - np.interp(resp.t, reference.t, _theta(reference)))
+    k = int(np.argmax(d > TINY))
+    assert k > 0 and d[k] > TINY, "no deviation at all"
+    return resp.t[k - 1] + (TINY - d[k - 1]) / (d[k] - d[k - 1]) * (resp.t[k] - resp.t[k - 1])
+
+
+@pytest.fixture(scope="module")
+def unfaulted():
+    return {c: simulate(Scenario(controller=c, duration=HORIZON, dt=DT, solver=TIGHT))
+            for c in ("baseline", "proposed")}
+
+
+CASES = [(c, f) for c in ("baseline", "proposed") for f in ("aft", "surface")]
+
+
+@pytest.mark.parametrize("controller, fault", CASES, ids=[f"{c}-{f}" for c, f in CASES])
+def test_moving_the_fault_by_1ms_moves_the_first_deviation_by_1ms(unfaulted, controller,
+                                                                 fault):
+    ref = unfaulted[controller]
+    onset = []
+    for tf in (T_FAULT, T_FAULT + SHIFT):
+        resp = simulate(Scenario(controller=controller, fault=fault, fault_time=tf,
+                                 duration=HORIZON, dt=DT, solver=TIGHT))
+        t_dev = _first_deviation(resp, ref)
+        # causality: nothing deviates before the fault, and the deviation shows within
+        # 2 ms (measured: 0.06 ms for the aft thruster, 0.34 ms for the surface)
+        assert tf <= t_dev < tf + 2e-3
+        onset.append(t_dev)
+    # The time from fault to first deviation depends on the state at the fault, which
+    # moves little in 1 ms (measured change ~2 us); linear interpolation between 0.1 ms
+    # samples adds a few us. 50 us is 5 % of the shift and half a sample.
+    assert onset[1] - onset[0] == pytest.approx(SHIFT, abs=5e-5)
+
+
+def test_response_signals_and_units(unfaulted):
+    resp = unfaulted["proposed"]
+    required = {"z", "theta", "F_f", "F_a", "M_y", "tauc_Z", "tauc_M", "delta"}
+    assert required <= set(resp.output_labels)
+    assert resp.t[0] == 0.0 and resp.t[-1] == pytest.approx(HORIZON, abs=1e-12)  # seconds
+    # During the ramp's first 0.56 s the nose pitches by under a degree: radians, not deg.
+    assert 0 < np.max(np.abs(_theta(resp))) < np.radians(1.0)
+
+
+@pytest.fixture(scope="module")
+def surface_at_onset():
+    resp = simulate(Scenario(controller="proposed", fault="surface", fault_time=T_FAULT,
+                             duration=HORIZON, dt=DT, solver=TIGHT))
+    labels = list(resp.output_labels)
+    at = np.flatnonzero(resp.t == T_FAULT)
+    return resp, at, {n: resp.outputs[labels.index(n)] for n in ("delta", "M_y", "health_y")}
+
+
+def test_fault_onset_has_two_samples_and_the_later_is_failed(surface_at_onset):
+    # "At an event time the response holds two samples: the value just before and just
+    # after" (simulate's module docstring). From the later one on the surface is dead.
+    resp, at, y = surface_at_onset
+    assert at.size == 2 and at[1] == at[0] + 1
+    assert (y["delta"][at[1]], y["health_y"][at[1]], y["M_y"][at[1]]) == (2.0, 0.0, 0.0)
+    np.testing.assert_array_equal(y["M_y"][resp.t > T_FAULT], 0.0)
+    assert np.all(y["delta"][resp.t < T_FAULT] == 0.0)
+    # (M_y starts at rest, 0 at t = 0, and is non-zero once the surface works)
+    assert np.all(y["M_y"][(resp.t > 0.1) & (resp.t < T_FAULT)] != 0.0)
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "simulate.py evaluates the last sample of a segment at t = event time, where the "
+    "time-driven signals (health, delta, and so F of the failed actuator) already have "
+    "their post-event values: the 'just before' sample shows delta = 2, M_y = 0 while its "
+    "state is still pre-fault. It should be evaluated at nextafter(t, -inf). Reported; "
+    "simulate.py is owned elsewhere."))
+def test_fault_onset_earlier_sample_is_still_healthy(surface_at_onset):
+    resp, at, y = surface_at_onset
+    assert (y["delta"][at[0]], y["health_y"][at[0]]) == (0.0, 1.0)
+    assert y["M_y"][at[0]] != 0.0
