@@ -1,0 +1,307 @@
+"""Tests of auvblocks.linear: trim, linearisation, loop transfers and margins."""
+
+# ruff: noqa: N802, N803, N806
+
+from __future__ import annotations
+
+import control as ct
+import numpy as np
+import pytest
+
+from auvblocks import linear as lin
+from auvblocks.actuators import ACTUATOR_MODELS, actuator
+from auvblocks.analysis_blocks import HoldReference, SurgeLoop, surge_feedforward
+from auvblocks.diagram import DIAGRAM_OUTPUTS, LOOP_SIGNALS, break_loop, closed_loop
+from auvblocks.exceptions import ParameterError, SignalError, TrimError
+from auvblocks.params import paper_gains, paper_vehicle
+
+W_CHECK = np.logspace(-3, 1.5, 25)
+
+
+@pytest.fixture(scope="module")
+def hover():
+    d = lin.analysis_diagram()
+    return d, lin.operating_point(d, "hover", 50.0)
+
+
+@pytest.fixture(scope="module")
+def flight():
+    d = lin.analysis_diagram(kind="flight", speed=1.0)
+    return d, lin.operating_point(d, "flight", 50.0, 1.0)
+
+
+# ------------------------------------------------------------------ analytic checks
+
+@pytest.mark.parametrize("model", ACTUATOR_MODELS)
+@pytest.mark.parametrize("which, poles", [("f", (-20.0, -4.0)), ("a", (-20.0, -4.0)),
+                                           ("y", (-10.0, -2.0))])
+def test_actuator_blocks_linearise_to_their_poles(which, poles, model):
+    blk = actuator(which, paper_vehicle(), model=model)
+    sys = ct.linearize(blk, [0.0, 0.0], [0.0, 1.0])
+    np.testing.assert_allclose(np.sort(np.linalg.eigvals(sys.A).real), poles, rtol=1e-9)
+    # DC gain of the command -> force channel is 1
+    np.testing.assert_allclose(ct.dcgain(sys[0, 0]), 1.0, rtol=1e-9)
+
+
+def _hand_loop(channel: str):
+    """Heave or pitch loop at hover, derived by hand from M, D and the gains.
+
+    At hover (eta = [0, 0, z0, 0, 0, 0], nu = 0, constant reference) J = I and
+    every product of two deviations vanishes, so the law of Eq. 3 linearises to
+
+        d tau_c = -M Lambda d nu - D_l Lambda d eta - Kp d eta - Kd (d nu + Lambda d eta)
+
+    (nu_r = -Lambda d eta, nu_r_dot = -Lambda d nu, s = d nu + Lambda d eta; the
+    quadratic damping has zero slope at nu = 0). Lambda is non-zero only in heave
+    and pitch and M[2, 4] = M[4, 2] = 0, so for heave
+
+        tauc_Z = -(M_33 Lambda_z + Kd_z) w - (D_l,z Lambda_z + Kp_z + Kd_z Lambda_z) z
+               = -9.94 w - 1.105 z,
+
+    and for pitch tauc_M = -(M_55 Lambda_th + Kd_th) q - (D_l,th Lambda_th + Kp_th +
+    Kd_th Lambda_th) theta = -283.4 q - 95 theta. The allocation B_bar(0) sends
+    tauc_Z to [u_f, u_a] = [L_a, L_f] / (L_f + L_a) tauc_Z, so tau_Z = G_t tauc_Z and
+    tau_M = (L_a L_f - L_f L_a)/(L_f + L_a) G_t tauc_Z = 0; tauc_M goes to the surface,
+    tau_M = G_s tauc_M (G_t = 1/(1 + 0.3 s + 0.0125 s^2), G_s = 1/(1 + 0.6 s + 0.05 s^2)).
+    M is block diagonal (linear / angular), so the plant from tau_Z to w is
+    h_Z(s) = [(M_lin s + D_lin)^-1]_33 (surge and sway ride along through M's
+    off-diagonal terms), from tau_M to q it is h_M(s) = [(M_ang s + D_ang)^-1]_22,
+    and z_dot = w, theta_dot = q. Cutting at tauc_Z, P = -(9.94 + 1.105/s) h_Z G_t and
+    the loop in the negative-feedback convention is
+
+        L_Z(s) = (9.94 + 1.105 / s) h_Z(s) G_t(s),
+        L_M(s) = (283.4 + 95 / s) h_M(s) G_s(s).
+    """
+    v, g = paper_vehicle(), paper_gains()
+    M, Dl = np.asarray(v.M), np.asarray(v.D_lin)
+    s = ct.tf("s")
+    if channel == "tauc_Z":
+        i, blk, (a1, a2) = 2, slice(0, 3), v.thruster_tf
+    else:
+        i, blk, (a1, a2) = 4, slice(3, 6), v.surface_tf
+    kd = M[i, i] * g.Lambda[i] + g.Kd[i]
+    kp = Dl[i] * g.Lambda[i] + g.Kp[i] + g.Kd[i] * g.Lambda[i]
+    Mb, Db = M[blk, blk], np.diag(Dl[blk])
+    h = ct.ss(-np.linalg.solve(Mb, Db), np.linalg.solve(Mb, np.eye(3))[:, [i - blk.start]],
+              np.eye(3)[[i - blk.start]], 0)
+    G = 1 / (1 + a1 * s + a2 * s**2)
+    return (kd + kp / s) * ct.tf(h) * G, (kd, kp)
+
+
+@pytest.mark.parametrize("channel, gains", [("tauc_Z", (9.94, 1.105)), ("tauc_M", (283.4, 95.0))])
+def test_hover_loop_matches_hand_derivation(hover, channel, gains):
+    d, op = hover
+    L = lin.loop_transfer(d, channel, op)
+    L_hand, (kd, kp) = _hand_loop(channel)
+    np.testing.assert_allclose((kd, kp), gains, rtol=1e-12)
+    got = lin.frequency_response(L, W_CHECK)[0, 0]
+    want = np.asarray(L_hand(1j * W_CHECK)).reshape(-1)
+    # forward differences in ct.linearize see the quadratic damping as d_q * 1e-6
+    np.testing.assert_allclose(got, want, rtol=2e-4)
+    # and the classical margins agree with ct.stability_margins on the hand loop
+    gm, pm, _, wpc, wgc, _ = ct.stability_margins(L_hand)
+    m = lin.loop_margins(L)
+    assert m.stable
+    np.testing.assert_allclose(m.phase_margin_deg, pm, rtol=1e-3)
+    np.testing.assert_allclose(m.gain_crossover_rad_s, wgc, rtol=1e-3)
+    np.testing.assert_allclose(m.gain_margin_db, 20 * np.log10(gm), rtol=1e-3)
+    np.testing.assert_allclose(m.phase_crossover_rad_s, wpc, rtol=1e-3)
+    # disk margin as ct.disk_margins computes it
+    w = lin.default_omega()
+    dm, dgm, dpm = ct.disk_margins(L, w)
+    np.testing.assert_allclose([m.disk_margin, m.disk_gain_margin_db, m.disk_phase_margin_deg],
+                               [dm, dgm, dpm], rtol=1e-9)
+    # delay margin: the added delay brings L(j w_gc) exactly onto -1
+    ph = np.angle(lin.frequency_response(L, [m.gain_crossover_rad_s])[0, 0, 0])
+    np.testing.assert_allclose(ph - m.gain_crossover_rad_s * m.delay_margin_s, -np.pi,
+                               atol=1e-6)
+
+
+def test_baseline_and_proposed_share_one_linearisation(hover):
+    d, op = hover
+    dp = lin.analysis_diagram(controller="proposed")
+    opp = lin.operating_point(dp, "hover", 50.0)
+    np.testing.assert_allclose(opp.states, op.states, atol=1e-12)
+    A, Ap = lin.linearize(d, op).A, lin.linearize(dp, opp).A
+    np.testing.assert_allclose(Ap, A, rtol=1e-9, atol=1e-9)
+
+
+# ------------------------------------------------------------------ trim
+
+def test_hover_trim(hover):
+    d, op = hover
+    assert op.residual < 1e-9
+    assert op.depth == pytest.approx(50.0)
+    assert op.output("theta") == pytest.approx(0.0, abs=1e-12)
+    assert {"plant_x", "plant_y", "plant_psi"} <= set(op.fixed)
+    poles = lin.pole_table(lin.linearize(d, op))
+    assert all(p.value.real < 0 for p in poles)
+    # the actuator poles survive in the closed loop (their zeros cancel them elsewhere)
+    assert any(abs(p.value + 20) < 1e-6 for p in poles)
+    assert "| pole |" in lin.pole_table_markdown(poles)
+
+
+def test_flight_trim(flight):
+    d, op = flight
+    assert op.speed == pytest.approx(1.0, abs=1e-9)
+    assert op.output("X_main") == pytest.approx(surge_feedforward(paper_vehicle(), 1.0))
+    assert op.drift["plant_x"] == pytest.approx(1.0)
+    assert op.state("main_thruster_surge_int") == pytest.approx(0.0, abs=1e-6)
+
+
+def test_flight_options_trim_and_keep_signal_names():
+    d = lin.analysis_diagram(kind="flight", speed=1.0, coriolis="m2c",
+                             surface_authority="speed_squared")
+    op = lin.operating_point(d, "flight", 50.0, 1.0)
+    assert op.residual < 1e-7
+    # the Munk moment of m2c needs a trim pitch moment from the surface
+    assert abs(op.output("M_y")) > 1e-3
+    sys = lin.linearize(d, op)
+    assert "tauc_Z" in sys.output_labels and "Delta_M" in sys.input_labels
+    assert "plant_theta" in sys.state_labels
+
+
+def test_surface_authority_vanishes_at_hover():
+    d = lin.analysis_diagram(surface_authority="speed_squared")
+    op = lin.operating_point(d)
+    L = lin.loop_transfer(d, "u_y", op)
+    # finite differences leave ~1e-9; the faultless surface loop at hover is ~1 here
+    assert np.max(np.abs(lin.frequency_response(L, W_CHECK))) < 1e-6
+
+
+@pytest.mark.parametrize("fault, removed", [(1, "u_a"), (2, "u_y")])
+def test_fault_state_removes_actuator(fault, removed):
+    d = lin.analysis_diagram(fault=fault)
+    op = lin.operating_point(d)
+    assert op.fault == fault
+    sys = lin.linearize(d, op)
+    which = removed[-1]
+    assert not any(s.startswith(f"act_{which}_") for s in sys.state_labels)
+    assert removed not in lin.available_loops(fault)
+    with pytest.raises(SignalError, match="removed"):
+        lin.loop_transfer(d, removed, op)
+
+
+# ------------------------------------------------------------------ linear vs nonlinear
+
+@pytest.mark.parametrize("kind, speed, channel", [("hover", None, "Delta_Z"),
+                                                  ("flight", 1.0, "Delta_M")])
+def test_linear_matches_nonlinear_for_small_step(kind, speed, channel):
+    """A 0.01 N (N m) disturbance step at the operating point: the linearised model and
+    the nonlinear diagram agree within 1 % of the peak deviation over 60 s (measured:
+    0.19 % for heave at hover; below 0.2 % in flight)."""
+    d = lin.analysis_diagram(kind=kind, speed=speed)
+    op = lin.operating_point(d, kind, 50.0, speed)
+    full = lin.linearize(d, op, reduce=False)
+    T = np.linspace(0.0, 60.0, 601)
+    U = np.zeros((6, T.size))
+    U[list(d.input_labels).index(channel)] = 0.01
+    nl = ct.input_output_response(d, T, U + op.inputs[:, None], X0=op.states,
+                                  solve_ivp_method="LSODA",
+                                  solve_ivp_kwargs={"rtol": 1e-10, "atol": 1e-13})
+    li = ct.forced_response(full, T, U)
+    for sig in ("z", "theta", "w", "q"):
+        k = list(d.output_labels).index(sig)
+        y_lin, y_nl = li.outputs[k], nl.outputs[k] - op.outputs[k]
+        peak = np.max(np.abs(y_lin))
+        if peak < 1e-9:
+            continue
+        assert np.max(np.abs(y_nl - y_lin)) / peak < 0.01, sig
+
+
+# ------------------------------------------------------------------ loops
+
+def test_break_loop_keeps_states_and_adds_input(hover):
+    d, _ = hover
+    cut = break_loop(d, "u_f")
+    assert cut.state_labels == d.state_labels
+    assert cut.input_labels[-1] == "u_f_in"
+
+
+def test_default_diagram_unchanged():
+    d = closed_loop()
+    assert tuple(d.output_labels) == DIAGRAM_OUTPUTS
+    assert "X_main" not in d.output_labels
+    assert [b.name for b in d.syslist] == ["reference", "controller", "allocation", "act_f",
+                                           "act_a", "act_y", "actuator_map", "plant",
+                                           "faults", "detector"]
+
+
+def test_mimo_loop(hover):
+    d, op = hover
+    L = lin.loop_transfer(d, ["tauc_Z", "tauc_M"], op)
+    assert (L.ninputs, L.noutputs) == (2, 2)
+    m = lin.loop_margins(L)
+    assert m.stable and m.peak_sensitivity > 1
+    try:
+        import slycot  # noqa: F401
+    except ImportError:
+        assert m.disk_margin is None and "slycot" in m.note
+    else:  # pragma: no cover - only with the mimo extra
+        assert 0 < m.disk_margin < 2
+
+
+def test_loop_transfer_from_options():
+    L = lin.loop_transfer({"kind": "hover"}, "tauc_Z", fault=2)
+    assert L.issiso()
+
+
+def test_describing_function_of_saturation():
+    n = lin.saturation_describing_function(50.0, [10.0, 50.0, 100.0, 1e4])
+    assert n[0] == pytest.approx(1.0) and n[1] == pytest.approx(1.0)
+    assert 0 < n[3] < n[2] < 1
+
+
+# ------------------------------------------------------------------ bad input
+
+def test_unknown_loop_lists_valid_ones(hover):
+    d, op = hover
+    with pytest.raises(SignalError) as exc:
+        lin.loop_transfer(d, "tau_Z", op)
+    for name in LOOP_SIGNALS:
+        assert name in str(exc.value)
+
+
+def test_untrimmable_speed():
+    d = lin.analysis_diagram(kind="flight", speed=3.0)
+    with pytest.raises(TrimError, match=r"X_main|thrust"):
+        lin.operating_point(d, "flight", 50.0, 3.0)
+
+
+@pytest.mark.parametrize("call", [
+    lambda: lin.analysis_diagram(depth=-5.0),
+    lambda: lin.operating_point(lin.analysis_diagram(), depth=-5.0),
+])
+def test_negative_depth(call):
+    with pytest.raises(ParameterError, match="depth"):
+        call()
+
+
+def test_fault_state_without_allocation():
+    with pytest.raises(ParameterError, match=r"delta .*got 3"):
+        lin.analysis_diagram(fault=3)
+    with pytest.raises(ParameterError, match="delta"):
+        lin.loop_transfer({"kind": "hover"}, "tauc_Z", fault=1.5)
+
+
+def test_trim_needs_constant_reference_and_main_thruster():
+    with pytest.raises(TrimError, match="reference"):
+        lin.operating_point(closed_loop(), "hover", 50.0)
+    with pytest.raises(TrimError, match="main thruster"):
+        lin.operating_point(lin.analysis_diagram(), "flight", 50.0, 1.0)
+    d = closed_loop(reference=HoldReference(20.0), main_thruster=SurgeLoop(0.5))
+    with pytest.raises(TrimError, match="not the requested speed"):
+        lin.operating_point(d, "flight", 20.0, 1.0)
+
+
+@pytest.mark.parametrize("kwargs", [{"kind": "flight"}, {"kind": "flight", "speed": -1.0},
+                                    {"kind": "hover", "speed": 1.0}, {"kind": "cruise"}])
+def test_bad_kind_or_speed(kwargs):
+    with pytest.raises(ParameterError):
+        lin.analysis_diagram(**kwargs)
+
+
+def test_fault_mismatch_with_diagram(hover):
+    d, op = hover
+    with pytest.raises(ParameterError, match="fault state 0"):
+        lin.loop_transfer(d, "tauc_Z", op, fault=1)
