@@ -1,13 +1,23 @@
 """Actuators (Eqs. 36-39): analytic poles, limits in both readings, faults."""
 
+# ruff: noqa: N806  (Fossen-style upper-case names: F, U)
+
 import control as ct
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from auvblocks.actuators import (ACTUATOR_MODELS, actuator, actuator_blocks, actuator_output,
-                                 actuator_rhs, control_surface, saturate, thruster)
+from auvblocks.actuators import (
+    ACTUATOR_MODELS,
+    actuator,
+    actuator_blocks,
+    actuator_output,
+    actuator_rhs,
+    control_surface,
+    saturate,
+    thruster,
+)
 from auvblocks.exceptions import ParameterError
 from auvblocks.params import paper_vehicle
 

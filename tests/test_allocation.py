@@ -10,11 +10,18 @@ import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
 
-from auvblocks.allocation import (FAULT_STATES, actuator_forces, actuator_map,
-                                  allocation_matrix, configuration_matrix,
-                                  fault_state, fault_tolerant_allocation,
-                                  nominal_allocation, pseudo_inverse_allocation,
-                                  pseudo_inverse_matrix)
+from auvblocks.allocation import (
+    FAULT_STATES,
+    actuator_forces,
+    actuator_map,
+    allocation_matrix,
+    configuration_matrix,
+    fault_state,
+    fault_tolerant_allocation,
+    nominal_allocation,
+    pseudo_inverse_allocation,
+    pseudo_inverse_matrix,
+)
 from auvblocks.exceptions import ParameterError
 from auvblocks.params import paper_vehicle
 from auvblocks.signals import COMMANDS, OUTPUTS, TAU

@@ -8,9 +8,14 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from auvblocks import gnc
-from auvblocks.controllers import (model_based_pid, pid_law, saturation_aware_law,
-                                   saturation_aware_pid, saturation_compensation,
-                                   saturation_sum)
+from auvblocks.controllers import (
+    model_based_pid,
+    pid_law,
+    saturation_aware_law,
+    saturation_aware_pid,
+    saturation_compensation,
+    saturation_sum,
+)
 from auvblocks.exceptions import ParameterError
 from auvblocks.params import paper_gains, paper_vehicle
 from auvblocks.signals import OUTPUTS, RATES, TAUC

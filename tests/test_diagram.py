@@ -9,8 +9,14 @@ import pytest
 from auvblocks.actuators import ACTUATOR_MODELS
 from auvblocks.allocation import actuator_forces, allocation_matrix, pseudo_inverse_matrix
 from auvblocks.controllers import pid_law, saturation_aware_law
-from auvblocks.diagram import (ALLOCATIONS, DIAGRAM_OUTPUTS, checked_interconnect,
-                               closed_loop, default_allocation, diagram_blocks)
+from auvblocks.diagram import (
+    ALLOCATIONS,
+    DIAGRAM_OUTPUTS,
+    checked_interconnect,
+    closed_loop,
+    default_allocation,
+    diagram_blocks,
+)
 from auvblocks.exceptions import ParameterError, SignalError
 from auvblocks.faults import FaultSchedule
 from auvblocks.params import paper_gains, paper_vehicle

@@ -1,6 +1,6 @@
 """The Fossen plant (Eqs. 1-2) against closed forms."""
 
-# ruff: noqa: N803, N806
+# ruff: noqa: N802, N803, N806
 
 import numpy as np
 import pytest
@@ -131,7 +131,7 @@ def test_fossen_rhs_does_not_mutate_inputs():
     args = [np.r_[0, 0, 1.0, 0.1, 0.2, 0.3], np.ones(6), np.arange(6.0), np.ones(6)]
     copies = [a.copy() for a in args]
     fossen_rhs(*args, V)
-    for a, c in zip(args, copies):
+    for a, c in zip(args, copies, strict=True):
         np.testing.assert_array_equal(a, c)
 
 
@@ -140,7 +140,7 @@ def test_fossen_rhs_with_and_without_precomputed_inverse_agree():
     tau, Delta = np.arange(6.0), np.ones(6)
     a = fossen_rhs(eta, nu, tau, Delta, V)
     b = fossen_rhs(eta, nu, tau, Delta, V, M_inv=M_inv)
-    for p, q in zip(a, b):
+    for p, q in zip(a, b, strict=True):
         np.testing.assert_allclose(p, q, rtol=1e-12, atol=1e-12)
 
 

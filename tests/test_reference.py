@@ -6,8 +6,14 @@ import numpy as np
 import pytest
 
 from auvblocks.exceptions import ParameterError
-from auvblocks.reference import (MinimumJerkReference, RampReference, Trajectory,
-                                 ramp_reference, reference_block, smooth_reference)
+from auvblocks.reference import (
+    MinimumJerkReference,
+    RampReference,
+    Trajectory,
+    ramp_reference,
+    reference_block,
+    smooth_reference,
+)
 from auvblocks.signals import ETA_D, ETA_D_DDOT, ETA_D_DOT
 
 RAMP = ramp_reference()            # 50 m in 5 s, 0.01 s pulses

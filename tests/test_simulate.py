@@ -6,8 +6,14 @@ import math
 import numpy as np
 import pytest
 
-from auvblocks import (ParameterError, Scenario, SolverOptions, paper_gains, paper_scenarios,
-                       simulate)
+from auvblocks import (
+    ParameterError,
+    Scenario,
+    SolverOptions,
+    paper_gains,
+    paper_scenarios,
+    simulate,
+)
 
 
 def _nan_in(field, index=None):
