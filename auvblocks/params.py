@@ -124,7 +124,11 @@ class Vehicle:
             _set(self, name, _scalar(getattr(self, name), f"Vehicle.{name}", nonneg=True))
         for name in ("thruster_tf", "surface_tf"):
             tf = getattr(self, name)
-            if len(tuple(tf)) != 2:
+            try:
+                n = len(tuple(tf)) if not isinstance(tf, str) else -1
+            except TypeError:  # a scalar or None: not a pair
+                n = -1
+            if n != 2:
                 raise ParameterError(f"Vehicle.{name} must be (a1, a2), got {tf!r}")
             a1, a2 = (_scalar(c, f"Vehicle.{name}", positive=True) for c in tf)
             _set(self, name, (a1, a2))
