@@ -115,6 +115,10 @@ BAD_VEHICLES = [
     ({"D_quad": [33, 341.8, 285.5, 10, math.nan, 437]}, "Vehicle.D_quad", "nan"),
     ({"thruster_tf": (0.3, -0.0125)}, "Vehicle.thruster_tf", "-0.0125"),
     ({"surface_tf": (0.6,)}, "Vehicle.surface_tf", "0.6"),
+    # a scalar or None where the pair (a1, a2) belongs: was a bare TypeError (fixed)
+    ({"thruster_tf": 0.3}, "Vehicle.thruster_tf", "0.3"),
+    ({"surface_tf": None}, "Vehicle.surface_tf", "None"),
+    ({"surface_tf": "ab"}, "Vehicle.surface_tf", "'ab'"),
     ({"W": -1.0}, "Vehicle.W", "-1.0"),
     ({"F_lim": "fifty"}, "Vehicle.F_lim", "fifty"),
 ]
