@@ -141,7 +141,7 @@ def saturation_aware_pid(vehicle: Vehicle, gains: Gains, *, coriolis: str = "zer
     Inputs are those of :func:`model_based_pid` plus the sensed actuator outputs
     ``F_f F_a M_y`` and rates ``F_f_dot F_a_dot M_y_dot``; same states and outputs.
     The extra term is active only within about 0.5 N of a limit (lambda = 0.1:
-    exp(lambda (F^2 - 50^2)) is 1e-4 at 48 N) and stiff there.
+    exp(lambda (F^2 - 50^2)) is 1e-4 at 49.1 N and 3e-9 at 48 N) and stiff there.
     """
     choice(coriolis, "coriolis", CORIOLIS_OPTIONS)
     gamma = gains.gamma
