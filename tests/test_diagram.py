@@ -1,4 +1,10 @@
-"""The Figure 5 diagram: wiring by name, consistency of its signals, refusal of bad graphs."""
+"""The Figure 5 diagram: wiring by name, consistency of its signals, refusal of bad graphs.
+
+Tolerances, unless a comment at the assertion says otherwise: where the test recomputes
+a quantity by the same formula in a different order, 1e-12 (absolute, or relative for
+quantities far from 1) -- the numbers involved are O(1)..O(1e3), so round-off is
+O(1e-13); 1e-14..1e-15 where only a handful of operations on O(1) numbers are involved.
+"""
 
 # ruff: noqa: N806
 
