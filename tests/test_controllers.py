@@ -236,3 +236,16 @@ def test_coriolis_option_adds_C_nu_r(nu):
     b, _ = pid_law(ETA, nu, eta_d, Z6, Z6, Z6, V, G, coriolis="m2c")
     nu_r = gnc.J_inv(ETA) @ (-G.Lambda * (ETA - eta_d))
     np.testing.assert_allclose(b - a, gnc.m2c(V.M, nu) @ nu_r, rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize("law", ["pid", "proposed"])
+def test_laws_raise_at_the_pitch_singularity(law):
+    # The laws use J^-1 and d/dt J^-1: at |theta| = 90 deg they must raise, not return inf.
+    from auvblocks.exceptions import SingularityError
+
+    eta = np.r_[0, 0, 10.0, 0, np.pi / 2, 0]
+    with pytest.raises(SingularityError):
+        if law == "pid":
+            pid_law(eta, NU, Z6, Z6, Z6, Z6, V, G)
+        else:
+            saturation_aware_law(eta, NU, Z6, Z6, Z6, Z6, [49.9, 0, 0], [1, 0, 0], V, G)

@@ -157,3 +157,10 @@ def test_fossen_rhs_with_and_without_precomputed_inverse_agree():
 def test_unknown_options_raise(kwargs, match):
     with pytest.raises(ParameterError, match=match):
         fossen_plant(V, **kwargs)
+
+
+def test_plant_raises_at_the_pitch_singularity():
+    from auvblocks.exceptions import SingularityError
+
+    with pytest.raises(SingularityError, match="90"):
+        PLANT.dynamics(0.0, _x(np.r_[0, 0, 0, 0, -np.pi / 2, 0]), np.zeros(12))
