@@ -203,3 +203,27 @@ def test_fault_onset_earlier_sample_is_still_healthy(surface_at_onset):
     resp, at, y = surface_at_onset
     assert (y["delta"][at[0]], y["health_y"][at[0]]) == (0.0, 1.0)
     assert y["M_y"][at[0]] != 0.0
+
+
+SAT_CASES = [(c, m) for c in ("baseline", "proposed")
+             for m in ("filter_then_saturate", "saturate_then_filter")]
+
+
+@pytest.mark.parametrize("controller, model", SAT_CASES, ids=[f"{c}-{m}" for c, m in SAT_CASES])
+def test_closed_loop_outputs_stay_within_limits(controller, model):
+    # The ramp's corner pulse commands ~3e5 N in the first 10 ms; whatever the command,
+    # the actuator outputs never exceed 50 N / 50 N / 30 N m. "Filter, then saturate"
+    # clips exactly; "saturate, then filter" filters a clipped command with a lag whose
+    # impulse response is positive, so it is bounded too -- up to the solver's error
+    # (rtol 1e-6 of 50 N = 5e-5 N), hence the 1e-4 N margin.
+    resp = simulate(Scenario(controller=controller, actuator_model=model, duration=1.0,
+                             dt=1e-3))
+    labels = list(resp.output_labels)
+    y = {n: np.asarray(resp.outputs[labels.index(n)]) for n in
+         ("u_f", "u_a", "F_f", "F_a", "M_y")}
+    margin = 0.0 if model == "filter_then_saturate" else 1e-4
+    assert np.max(np.abs(y["F_f"])) <= 50.0 + margin
+    assert np.max(np.abs(y["F_a"])) <= 50.0 + margin
+    assert np.max(np.abs(y["M_y"])) <= 30.0 + margin
+    # control: the commands really are far beyond the limits
+    assert np.max(np.abs(y["u_f"])) > 1e3 and np.max(np.abs(y["u_a"])) > 1e3
