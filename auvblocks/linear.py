@@ -58,7 +58,7 @@ from .params import Gains, Vehicle, paper_gains, paper_vehicle
 
 __all__ = ["KINDS", "FAULT_NAMES", "LOOPS", "MIMO_LOOP", "analysis_diagram", "OperatingPoint",
            "operating_point", "linearize", "Pole", "pole_table", "pole_table_markdown",
-           "loop_transfer", "LoopMargins", "loop_margins", "default_omega",
+           "loop_transfer", "loop_transfers", "LoopMargins", "loop_margins", "default_omega",
            "available_loops", "saturation_describing_function", "frequency_response",
            "diagram_fault_state"]
 
@@ -540,6 +540,68 @@ def loop_transfer(diagram_or_options, at="tauc_Z", op: OperatingPoint | None = N
     return L
 
 
+def loop_transfers(diagram: ct.InterconnectedSystem, op: OperatingPoint,
+                   loops: Sequence[str] | None = None, *, reduce: bool = True
+                   ) -> dict[str, ct.StateSpace]:
+    """Every loop of ``loops`` from one linearisation of the diagram cut at all of them.
+
+    The diagram is cut at every signal the loops name, linearised once at ``op``,
+    and each loop L is obtained by closing the other cuts again algebraically
+    (y_J = r_J for the signals J not in the loop). The result equals
+    :func:`loop_transfer` loop by loop (tested) at a fraction of the cost.
+
+    Parameters
+    ----------
+    diagram : ct.InterconnectedSystem
+    op : OperatingPoint
+        Operating point of ``diagram``.
+    loops : sequence of str, optional
+        Names from :data:`LOOPS`; default every loop that exists in the diagram's
+        fault state (:func:`available_loops`).
+
+    Returns
+    -------
+    dict
+        loop name -> L(s) (negative-feedback convention), as from :func:`loop_transfer`.
+    """
+    delta = diagram_fault_state(diagram)
+    loops = list(available_loops(delta) if loops is None else loops)
+    wanted = {lp: _loop_signals(lp) for lp in loops}
+    removed = _REMOVED_COMMAND[delta]
+    for lp, sigs in wanted.items():
+        if removed in sigs:
+            raise SignalError(f"no loop at {removed!r} in fault state {delta}: that actuator "
+                              f"is removed; loops in this state: "
+                              f"{', '.join(available_loops(delta))}")
+    if tuple(diagram.state_labels) != op.state_labels:
+        raise ParameterError("op was not found on this diagram: its states differ")
+    cuts = [sig for sig in LOOP_SIGNALS if any(sig in v for v in wanted.values())]
+    cut = break_loop(diagram, cuts)
+    u_cut = np.concatenate([op.inputs, [op.output(sig) for sig in cuts]])
+    lin = ct.linearize(cut, op.states, u_cut, copy_names=True)
+    if reduce:
+        lin = _drop_states(lin, op.fixed)
+    A, B, C, D = (np.asarray(m, float) for m in (lin.A, lin.B, lin.C, lin.D))
+    ins = [list(lin.input_labels).index(cut_input_name(sig)) for sig in cuts]
+    outs = [list(lin.output_labels).index(sig) for sig in cuts]
+    Bc, Cc, Dc = B[:, ins], C[outs], D[np.ix_(outs, ins)]
+    result = {}
+    for lp, sigs in wanted.items():
+        K = [cuts.index(sig) for sig in sigs]
+        J = [i for i in range(len(cuts)) if i not in K]
+        E = np.linalg.inv(np.eye(len(J)) - Dc[np.ix_(J, J)])
+        BJE = Bc[:, J] @ E
+        DKJE = Dc[np.ix_(K, J)] @ E
+        Acl = A + BJE @ Cc[J]
+        Bcl = Bc[:, K] + BJE @ Dc[np.ix_(J, K)]
+        Ccl = Cc[K] + DKJE @ Cc[J]
+        Dcl = Dc[np.ix_(K, K)] + DKJE @ Dc[np.ix_(J, K)]
+        result[lp] = ct.ss(Acl, Bcl, -Ccl, -Dcl, inputs=[cut_input_name(sg) for sg in sigs],
+                           outputs=list(sigs), states=list(lin.state_labels),
+                           name="L_" + "_".join(sigs))
+    return result
+
+
 # --------------------------------------------------------------------------- margins
 
 @dataclass(frozen=True)
@@ -600,29 +662,32 @@ def _closed_loop_stable(L: ct.StateSpace) -> bool:
 
 
 def frequency_response(L: ct.StateSpace, omega) -> NDArray[np.complex128]:
-    """L(jw) of a state-space loop on a grid, (p, m, len(omega)), by one eigen-decomposition.
+    """L(jw) of a state-space system on a grid, shape (p, m, len(omega)).
 
-    Falls back to python-control's evaluation when A is badly conditioned for it.
+    One batched linear solve, (jw I - A) X = B for every w at once; the same
+    numbers as ``L(1j * omega)`` and much faster for a few thousand frequencies.
     """
     omega = np.atleast_1d(np.asarray(omega, float))
     A, B, C, D = (np.asarray(m, float) for m in (L.A, L.B, L.C, L.D))
     if A.size == 0:
         return np.repeat(D[:, :, None], omega.size, axis=2).astype(complex)
-    lam, V = np.linalg.eig(A)
-    if np.linalg.cond(V) > 1e8:
-        return np.asarray(L(1j * omega)).reshape(D.shape[0], D.shape[1], -1)
-    CV = C @ V
-    WB = np.linalg.solve(V, B)
-    inv = 1.0 / (1j * omega[None, :] - lam[:, None])  # (n, k)
-    return np.einsum("pi,ik,im->pmk", CV, inv, WB) + D[:, :, None]
+    n = A.shape[0]
+    M = 1j * omega[:, None, None] * np.eye(n)[None] - A[None]
+    X = np.linalg.solve(M, np.broadcast_to(B, (omega.size,) + B.shape))  # (k, n, m)
+    return np.moveaxis(C[None] @ X, 0, 2) + D[:, :, None]
 
 
 def _siso_crossings(L: ct.StateSpace, omega: NDArray):
     """Refined gain and phase crossover frequencies of a SISO loop."""
     from scipy.optimize import brentq
 
+    A, B, C, D = (np.asarray(m, float) for m in (L.A, L.B, L.C, L.D))
+    eye = np.eye(A.shape[0])
+
     def Ljw(w):
-        return complex(frequency_response(L, [w])[0, 0, 0])
+        if A.size == 0:
+            return complex(D[0, 0])
+        return complex((C @ np.linalg.solve(1j * w * eye - A, B))[0, 0] + D[0, 0])
 
     resp = frequency_response(L, omega)[0, 0]
     mag = np.abs(resp)

@@ -26,7 +26,7 @@ from .allocation import FAULT_STATES, SURFACE_AUTHORITY_OPTIONS, fault_state
 from .controllers import CONTROLLERS
 from .exceptions import ParameterError
 from .linear import (LOOPS, LoopMargins, analysis_diagram, available_loops,
-                     frequency_response, linearize, loop_margins, loop_transfer,
+                     frequency_response, linearize, loop_margins, loop_transfers,
                      operating_point)
 from .plant import CORIOLIS_OPTIONS
 
@@ -139,7 +139,7 @@ class MarginReport:
 
     @staticmethod
     def _fmt(v, digits=3) -> str:
-        return "inf" if v is None else f"{v:.{digits}g}"
+        return "∞" if v is None else f"{v:.{digits}g}"
 
     def _cell(self, m: LoopMargins) -> str:
         if m.gain_margin_db is None and m.phase_margin_deg is None and m.disk_margin is None:
@@ -251,7 +251,7 @@ class MarginReport:
         import matplotlib.pyplot as plt
 
         out_dir = Path(out_dir)
-        omega = np.logspace(-4, 2, 1500)
+        omega = np.logspace(-4, 2, 600)
         files = []
         ops = []
         for op, f, lp in self.loops:
@@ -270,8 +270,10 @@ class MarginReport:
                     lab = f"fault {f}"
                     axb[0, j].semilogx(omega, 20 * np.log10(np.abs(resp)), label=lab)
                     axb[1, j].semilogx(omega, np.degrees(np.unwrap(np.angle(resp))), label=lab)
-                    axn[0, j].plot(resp.real, resp.imag, label=lab)
-                    axn[0, j].plot(resp.real, -resp.imag, ":", color=axn[0, j].lines[-1].get_color())
+                    near = np.where(np.abs(resp + 1) < 6, resp, np.nan)  # the window shown
+                    axn[0, j].plot(near.real, near.imag, label=lab)
+                    axn[0, j].plot(near.real, -near.imag, ":",
+                                   color=axn[0, j].lines[-1].get_color())
                 axb[0, j].axhline(0, color="k", lw=0.5)
                 axb[1, j].axhline(-180, color="k", lw=0.5)
                 axb[0, j].set_title(f"{op}: {_LOOP_TITLES[lp]}")
@@ -289,8 +291,10 @@ class MarginReport:
                 ax.set_xlabel("Re L")
                 ax.set_ylabel("Im L")
                 ax.legend(fontsize=8)
+            fig_b.subplots_adjust(left=0.08, right=0.98, top=0.94, bottom=0.08, hspace=0.25,
+                                  wspace=0.25)
+            fig_n.subplots_adjust(left=0.08, right=0.98, top=0.92, bottom=0.1, wspace=0.25)
             for fig, kind in ((fig_b, "bode"), (fig_n, "nyquist")):
-                fig.tight_layout()
                 name = f"{kind}_{slug}.png"
                 fig.savefig(out_dir / name, dpi=80)
                 plt.close(fig)
@@ -378,10 +382,8 @@ def margin_report(speeds: Sequence[float] = (0.0, 0.5, 1.0, 2.0),
                     report.points[(label, f)] = (
                         op.summary() + f"; closed-loop poles: max Re = {poles.real.max():.3g}"
                         + (" (stable)" if poles.real.max() < 0 else " (NOT asymptotically stable)"))
-                for lp in loops:
-                    if lp not in available_loops(f):
-                        continue
-                    L = loop_transfer(d, lp, op)
+                here = [lp for lp in loops if lp in available_loops(f)]
+                for lp, L in loop_transfers(d, op, here).items():
                     report.rows.append(MarginRow(kind, speed, f, lp, c, loop_margins(L)))
                     if c == controllers[0] and L.issiso():
                         report.loops[(label, f, lp)] = L

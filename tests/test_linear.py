@@ -305,3 +305,22 @@ def test_fault_mismatch_with_diagram(hover):
     d, op = hover
     with pytest.raises(ParameterError, match="fault state 0"):
         lin.loop_transfer(d, "tauc_Z", op, fault=1)
+
+
+@pytest.mark.parametrize("kwargs", [{"fault": 1}, {"kind": "flight", "speed": 2.0, "fault": 2},
+                                    {"kind": "flight", "speed": 1.0, "coriolis": "m2c",
+                                     "surface_authority": "speed_squared"}])
+def test_loop_transfers_equal_one_cut_at_a_time(kwargs):
+    d = lin.analysis_diagram(**kwargs)
+    op = lin.operating_point(d, kwargs.get("kind", "hover"), 50.0, kwargs.get("speed"))
+    for name, L in lin.loop_transfers(d, op).items():
+        one = lin.loop_transfer(d, name, op)
+        a, b = lin.frequency_response(L, W_CHECK), lin.frequency_response(one, W_CHECK)
+        assert np.max(np.abs(a - b)) <= 1e-7 * np.max(np.abs(b)), name
+
+
+def test_frequency_response_matches_python_control(hover):
+    d, op = hover
+    L = lin.loop_transfer(d, "tauc_M", op)
+    np.testing.assert_allclose(lin.frequency_response(L, W_CHECK)[0, 0],
+                               np.asarray(L(1j * W_CHECK)).reshape(-1), rtol=1e-9)
