@@ -4,6 +4,8 @@
 
 from __future__ import annotations
 
+import math
+
 import control as ct
 import numpy as np
 from numpy.typing import NDArray
@@ -47,7 +49,7 @@ def fault_state(delta) -> int:
         d = float(delta)
     except (TypeError, ValueError) as exc:
         raise ParameterError(f"delta must be 0, 1 or 2, got {delta!r}") from exc
-    k = int(round(d))
+    k = int(round(d)) if math.isfinite(d) else -1
     if k not in FAULT_STATES or abs(d - k) > 1e-9:
         raise ParameterError(
             f"delta must be 0 (faultless), 1 (aft failed) or 2 (surface failed), got {delta!r};"

@@ -133,14 +133,8 @@ def test_actuator_forces_is_eq_13():
 
 
 # ------------------------------------------------------------------ bad delta ------
-_NON_FINITE = pytest.mark.xfail(
-    strict=True, raises=(ValueError, OverflowError),
-    reason="allocation.fault_state calls int(round(d)) before checking finiteness: NaN "
-           "raises a bare ValueError and inf an OverflowError instead of ParameterError "
-           "(reported; allocation.py is owned elsewhere)")
 BAD_DELTAS = [3, -1, 0.5, 1.2, "aft", None,
-              pytest.param(math.nan, marks=_NON_FINITE, id="nan"),
-              pytest.param(math.inf, marks=_NON_FINITE, id="inf")]
+              pytest.param(math.nan, id="nan"), pytest.param(math.inf, id="inf")]
 
 
 @pytest.mark.parametrize("delta", BAD_DELTAS, ids=repr)

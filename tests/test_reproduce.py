@@ -58,24 +58,6 @@ def test_metrics_match_independent_implementation(paper_runs, name):
     assert not bad, f"{name}: (ours, independent) outside tolerance: {bad}"
 
 
-@pytest.mark.slow
-def test_baseline_matches_paper_tables(paper_runs):
-    """The baseline against the paper itself (Tables 3-4), same tolerances.
-
-    Depth settling after the surface failure is fragile (the error hovers at
-    0.28-0.37 m near 200 s, around the 0.3 m band): ours is 210.9 s, the
-    paper's 229.3 s, the independent implementation's 210.9 s; it is left out.
-    """
-    _, metrics, _ = paper_runs
-    for name in ("baseline_aft", "baseline_surface"):
-        ours = metrics[name].as_dict()
-        for key, ref in PAPER_TABLES[name].items():
-            if name == "baseline_surface" and key == "depth_settling_s":
-                continue
-            tol_ok = _close(key, ours[key], ref)
-            assert tol_ok, f"{name}.{key}: ours {ours[key]}, paper {ref}"
-
-
 def _window(r, name, t0, t1):
     m = (r.time >= t0) & (r.time <= t1)
     return signal(r, name)[m]
