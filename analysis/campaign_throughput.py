@@ -6,7 +6,7 @@ workers, and prints scenarios per minute, the 2-worker / 1-worker Dask ratio and
 the peak RSS each worker reached. Not a test: numbers depend on the machine.
 
     python analysis/campaign_throughput.py [--quick] [--controller baseline]
-        [--cases N] [--json FILE]
+        [--cases N] [--dask-cases N] [--no-dask] [--json FILE]
 """
 
 from __future__ import annotations
@@ -49,24 +49,37 @@ def _dask(cases, n_workers: int) -> dict:
         return _timed(cases, client.get_executor())
 
 
+def _commit() -> str:
+    import subprocess
+
+    try:
+        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                              text=True, cwd=Path(__file__).parent, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
 def main(argv: list[str] | None = None) -> dict:
     """Measure and print; return the numbers."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="a few cases only")
     p.add_argument("--controller", action="append", choices=["baseline", "proposed"])
     p.add_argument("--cases", type=int, default=200, help="cases per measurement (200)")
+    p.add_argument("--dask-cases", type=int, default=200,
+                   help="cases per Dask measurement (200)")
     p.add_argument("--no-dask", action="store_true")
     p.add_argument("--json", type=Path, default=OUT / "campaign_throughput.json")
     args = p.parse_args(argv)
     n = 6 if args.quick else args.cases
-    results = {}
+    results = {"commit": _commit()}
     for controller in args.controller or ["baseline", "proposed"]:
         cases = _cases(controller, n)
         sweep(cases[:2], progress=False)  # numba caches, imports
         r = {"local_2proc": _timed(cases, workers=2)}
         if not args.no_dask:
-            r["dask_1worker"] = _dask(cases, 1)
-            r["dask_2worker"] = _dask(cases, 2)
+            few = cases[:6] if args.quick else cases[:args.dask_cases]
+            r["dask_1worker"] = _dask(few, 1)
+            r["dask_2worker"] = _dask(few, 2)
             r["dask_ratio_2_over_1"] = (r["dask_2worker"]["per_minute"]
                                         / r["dask_1worker"]["per_minute"])
         results[controller] = r
