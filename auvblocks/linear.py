@@ -92,7 +92,8 @@ def analysis_diagram(*, kind: str = "hover", speed: float | None = None, depth: 
                      allocation: str = "fault_tolerant",
                      actuator_model: str = "filter_then_saturate",
                      vehicle: Vehicle | None = None, gains: Gains | None = None,
-                     coriolis: str = "zero", surface_authority: str = "constant",
+                     coriolis: str = "zero", restoring: str = "zero",
+                     surface_authority: str = "constant",
                      surge_loop: SurgeLoop | None = None,
                      name: str | None = None) -> ct.InterconnectedSystem:
     """The Figure 5 closed loop set up for trimming and linearisation.
@@ -113,8 +114,11 @@ def analysis_diagram(*, kind: str = "hover", speed: float | None = None, depth: 
     allocation : {"fault_tolerant", "nominal", "pseudo_inverse"}
         Default the switched allocation of Eq. 18 (the matching B_bar(delta)).
         ``"nominal"`` keeps B_bar(0) whatever the fault, as the paper's baseline does.
-    actuator_model, vehicle, gains, coriolis : optional
-        As for :func:`auvblocks.closed_loop`.
+    actuator_model, vehicle, gains, coriolis, restoring : optional
+        As for :func:`auvblocks.closed_loop`. With ``coriolis="m2c"`` level flight
+        needs something that holds roll (Table 2 has no roll controller and no
+        restoring): e.g. ``restoring="gvect"`` with a vehicle whose centre of gravity
+        is below its centre of buoyancy.
     surface_authority : {"constant", "speed_squared"}
         Control-surface moment constant (paper) or growing with u^2.
     surge_loop : SurgeLoop, optional
@@ -145,6 +149,7 @@ def analysis_diagram(*, kind: str = "hover", speed: float | None = None, depth: 
                        actuator_model=actuator_model, vehicle=vehicle, gains=gains,
                        reference=HoldReference(depth),
                        faults=FaultSchedule(FAULT_NAMES[delta], 0.0), coriolis=coriolis,
+                       restoring=restoring,
                        main_thruster=loop, surface_authority=surface_authority,
                        remove_failed=True,
                        name=name or f"{controller}_{kind}_d{delta}")
@@ -248,6 +253,19 @@ def _classify_states(A: NDArray, B: NDArray, f0: NDArray, tol: float = 1e-10):
     return sorted(const), sorted(ign)
 
 
+def _solve_trim(diagram, x0, u0, fixed, free):
+    with warnings.catch_warnings():
+        # python-control 0.10.2 counts every output as a constraint when
+        # deriv_indices is given without outputs (it then uses none of them);
+        # the problem solved is square (free states = constrained derivatives).
+        warnings.filterwarnings("ignore", message="number of constraints",
+                                category=UserWarning)
+        return ct.find_operating_point(diagram, x0, u0, state_indices=fixed,
+                                       input_indices=list(range(diagram.ninputs)),
+                                       deriv_indices=free, return_result=True,
+                                       root_kwargs={"options": {"xtol": 1e-13}})
+
+
 def operating_point(diagram: ct.InterconnectedSystem, kind: str = "hover",
                     depth: float = 50.0, speed: float | None = None, *,
                     tol: float = 1e-7) -> OperatingPoint:
@@ -305,22 +323,22 @@ def operating_point(diagram: ct.InterconnectedSystem, kind: str = "hover",
                         "Build it with analysis_diagram(depth=...) or "
                         "closed_loop(reference=HoldReference(depth))")
     delta = diagram_fault_state(diagram)
-    lin0 = diagram.linearize(x0, u0)
-    const, ign = _classify_states(np.asarray(lin0.A), np.asarray(lin0.B),
-                                  diagram._rhs(0.0, x0, u0))
-    fixed = sorted(set(const) | set(ign))
-    free = [i for i in range(diagram.nstates) if i not in fixed]
-    with warnings.catch_warnings():
-        # python-control 0.10.2 counts every output as a constraint when
-        # deriv_indices is given without outputs (it then uses none of them);
-        # the problem solved is square (free states = constrained derivatives).
-        warnings.filterwarnings("ignore", message="number of constraints",
-                                category=UserWarning)
-        res = ct.find_operating_point(diagram, x0, u0, state_indices=fixed,
-                                      input_indices=list(range(diagram.ninputs)),
-                                      deriv_indices=free, return_result=True,
-                                      root_kwargs={"options": {"xtol": 1e-13}})
-    x, u = np.asarray(res.states, float), np.asarray(res.inputs, float)
+    # States held fixed are classified where the dynamics are evaluated: first at the
+    # guess, then again at the solution (a state ignorable at the guess, e.g. phi with
+    # v = 0, may matter at the trim), re-solving until the classification settles.
+    x, u = x0, u0
+    fixed: list[int] = []
+    for _ in range(4):
+        lin_k = diagram.linearize(x, u)
+        const, ign = _classify_states(np.asarray(lin_k.A), np.asarray(lin_k.B),
+                                      diagram._rhs(0.0, x, u))
+        new_fixed = sorted(set(const) | set(ign))
+        if new_fixed == fixed:
+            break
+        fixed = new_fixed
+        free = [i for i in range(diagram.nstates) if i not in fixed]
+        res = _solve_trim(diagram, x, u, fixed, free)
+        x, u = np.asarray(res.states, float), np.asarray(res.inputs, float)
     f = diagram._rhs(0.0, x, u)
     residual = float(np.max(np.abs(f[free]))) if free else 0.0
     if not np.all(np.isfinite(f)) or residual > tol:
@@ -344,6 +362,13 @@ def operating_point(diagram: ct.InterconnectedSystem, kind: str = "hover",
         if moving:
             raise TrimError(f"{diagram.name!r} does not hover: it drifts with {moving}")
     else:
+        turning = {k: v for k, v in drift.items()
+                   if k not in ("plant_x", "plant_y", "plant_psi") and abs(v) > 1e-6}
+        if turning:
+            raise TrimError(
+                f"{diagram.name!r} has no level flight at u = {u_op:.4g} m/s: at the closest "
+                f"point it drifts with {turning}; nothing in the diagram holds these "
+                "states (no controller or restoring force acts on them)")
         if "X_main" in out_labels:
             X = float(y[out_labels.index("X_main")])
             if abs(X) >= _surge_limit(diagram) * (1 - 1e-9):

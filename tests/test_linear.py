@@ -149,16 +149,24 @@ def test_flight_trim(flight):
     assert op.state("main_thruster_surge_int") == pytest.approx(0.0, abs=1e-6)
 
 
-def test_flight_options_trim_and_keep_signal_names():
-    d = lin.analysis_diagram(kind="flight", speed=1.0, coriolis="m2c",
-                             surface_authority="speed_squared")
-    op = lin.operating_point(d, "flight", 50.0, 1.0)
+def test_flight_with_speed_squared_surface_trims_and_keeps_signal_names():
+    d = lin.analysis_diagram(kind="flight", speed=2.0, surface_authority="speed_squared")
+    op = lin.operating_point(d, "flight", 50.0, 2.0)
     assert op.residual < 1e-7
-    # the Munk moment of m2c needs a trim pitch moment from the surface
-    assert abs(op.output("M_y")) > 1e-3
     sys = lin.linearize(d, op)
     assert "tauc_Z" in sys.output_labels and "Delta_M" in sys.input_labels
     assert "plant_theta" in sys.state_labels
+    # four times the surface's authority at 2 m/s: the pitch loop's crossover moves up
+    m = lin.loop_margins(lin.loop_transfers(d, op, ["tauc_M"])["tauc_M"])
+    assert m.gain_crossover_rad_s > 2.0
+
+
+def test_coriolis_flight_has_no_level_trim():
+    """C(nu) from Table 2's M puts roll and yaw moments on the hull in flight; nothing in
+    the paper's diagram holds roll (Kp_K = 0, g = 0), so level flight does not exist."""
+    d = lin.analysis_diagram(kind="flight", speed=1.0, coriolis="m2c")
+    with pytest.raises(TrimError, match="plant_phi"):
+        lin.operating_point(d, "flight", 50.0, 1.0)
 
 
 def test_surface_authority_vanishes_at_hover():
@@ -308,7 +316,7 @@ def test_fault_mismatch_with_diagram(hover):
 
 
 @pytest.mark.parametrize("kwargs", [{"fault": 1}, {"kind": "flight", "speed": 2.0, "fault": 2},
-                                    {"kind": "flight", "speed": 1.0, "coriolis": "m2c",
+                                    {"kind": "flight", "speed": 1.0,
                                      "surface_authority": "speed_squared"}])
 def test_loop_transfers_equal_one_cut_at_a_time(kwargs):
     d = lin.analysis_diagram(**kwargs)
