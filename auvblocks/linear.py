@@ -352,7 +352,7 @@ def operating_point(diagram: ct.InterconnectedSystem, kind: str = "hover",
             f"could not trim {diagram.name!r} for {kind} at depth {depth} m"
             f"{'' if speed is None else f', speed {speed} m/s'}: the constraint "
             f"d({labels[worst]})/dt = 0 is missed by {f[worst]:.3g} (tolerance {tol:g}; "
-            f"solver: {res.result.message.strip()}){extra}")
+            f"solver: {' '.join(res.result.message.split())}){extra}")
     y = np.asarray(diagram.output(0.0, x, u), float)
     out_labels = tuple(diagram.output_labels)
     drift = {labels[i]: float(f[i]) for i in ign}
