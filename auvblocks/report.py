@@ -268,7 +268,9 @@ class MarginReport:
                         continue
                     resp = frequency_response(L, omega)[0, 0]
                     lab = f"fault {f}"
-                    axb[0, j].semilogx(omega, 20 * np.log10(np.abs(resp)), label=lab)
+                    with np.errstate(divide="ignore"):  # a loop without authority is 0
+                        mag_db = 20 * np.log10(np.abs(resp))
+                    axb[0, j].semilogx(omega, mag_db, label=lab)
                     axb[1, j].semilogx(omega, np.degrees(np.unwrap(np.angle(resp))), label=lab)
                     near = np.where(np.abs(resp + 1) < 6, resp, np.nan)  # the window shown
                     axn[0, j].plot(near.real, near.imag, label=lab)
@@ -381,7 +383,8 @@ def margin_report(speeds: Sequence[float] = (0.0, 0.5, 1.0, 2.0),
                     poles = np.linalg.eigvals(np.asarray(linearize(d, op).A))
                     report.points[(label, f)] = (
                         op.summary() + f"; closed-loop poles: max Re = {poles.real.max():.3g}"
-                        + (" (stable)" if poles.real.max() < 0 else " (NOT asymptotically stable)"))
+                        + (" (stable)" if poles.real.max() < -1e-9
+                           else " (NOT asymptotically stable)"))
                 here = [lp for lp in loops if lp in available_loops(f)]
                 for lp, L in loop_transfers(d, op, here).items():
                     report.rows.append(MarginRow(kind, speed, f, lp, c, loop_margins(L)))
