@@ -245,25 +245,28 @@ class FusedLoop:
         """A ``f(t, x)`` for ``solve_ivp`` valid on the open interval (a, b).
 
         The fault schedule is constant between event times, so health and delta
-        are read once, at the midpoint.
+        are read once, at the midpoint. At t = b the solver still belongs to
+        this segment: the reference is read just before b (its left limit), not
+        at the event itself, where it already holds the next segment's value.
         """
         health, delta = self.signals(0.5 * (a + b))
         P, Bm, check = self.params, self.allocations, self._check
+        b_minus = float(np.nextafter(b, -np.inf))
         if self._heave_only:
             heave = self.trajectory.heave
 
             def f(t, x):
                 check(t, x)
                 ref = np.zeros(18)
-                ref[2], ref[8], ref[14] = heave(t)
+                ref[2], ref[8], ref[14] = heave(t if t < b else b_minus)
                 return _loop_rhs(x, ref, health, delta, disturbance(t), P, Bm)
         else:
             traj = self.trajectory
 
             def f(t, x):
                 check(t, x)
-                return _loop_rhs(x, np.asarray(traj(t), dtype=float), health, delta,
-                                 disturbance(t), P, Bm)
+                return _loop_rhs(x, np.asarray(traj(t if t < b else b_minus), dtype=float),
+                                 health, delta, disturbance(t), P, Bm)
         return f
 
     def output(self, t: float, x, Delta) -> NDArray[np.float64]:

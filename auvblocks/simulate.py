@@ -54,7 +54,6 @@ class SolverOptions:
     rtol: float = 1e-6
     atol: float = 1e-8
     max_step: float = np.inf
-    limit_events: bool = False
 
     def __post_init__(self):
         choice(self.method, "solver.method", SOLVERS)
@@ -209,38 +208,6 @@ def _segment_grid(a: float, b: float, dt: float) -> np.ndarray:
     return np.concatenate([[a], inner, [b]])
 
 
-#: Most actuator-limit crossings handled in one simulation before giving up.
-MAX_SWITCHES = 5000
-
-
-def _limit_switches(sys, scenario) -> list[tuple[int, float]]:
-    """(state index, limit) of each actuator filter state whose limit is a switching surface.
-
-    With "filter, then saturate" the sensed rate F_dot jumps between xi_dot and 0
-    when |xi| crosses the limit, and the saturation-aware law multiplies it by
-    exp(lambda (F^2 - F_lim^2)) ~ 1 there: the right-hand side is discontinuous,
-    and implicit solvers stall on it unless the crossing is an integration event.
-    """
-    if scenario.actuator_model != "filter_then_saturate":
-        return []
-    vehicle = scenario.vehicle or paper_vehicle()
-    limits = {"act_f_xi": vehicle.F_lim, "act_a_xi": vehicle.F_lim, "act_y_xi": vehicle.M_lim}
-    labels = list(sys.state_labels)
-    return [(labels.index(n), lim) for n, lim in limits.items() if n in labels]
-
-
-def _guard(index: int, limit: float, t0: float, side: float):
-    """Terminal event |x[index]| = limit, reading ``side`` at t0 (where a restart sits)."""
-
-    def g(t, x):
-        if t <= t0:
-            return side
-        return abs(x[index]) - limit
-
-    g.terminal = True
-    return g
-
-
 def simulate(scenario: Scenario, *, system: ct.NonlinearIOSystem | None = None,
              disturbance=None) -> ct.TimeResponseData:
     """Simulate a scenario, exactly at its event times.
@@ -277,57 +244,38 @@ def simulate(scenario: Scenario, *, system: ct.NonlinearIOSystem | None = None,
     fused = getattr(sys, "fused", None)
     fused = fused if isinstance(fused, FusedLoop) else None
     events = event_times(scenario)
-    switches = _limit_switches(sys, scenario) if opts.limit_events else []
     x = np.zeros(sys.nstates)
-    ts, xs, nfev, nswitch = [], [], 0, 0
+    ts, xs, nfev = [], [], 0
     start = time.perf_counter()
 
     for a, b in zip(events[:-1], events[1:]):
+        # The solver evaluates the right-hand side at t = b, which still belongs to this
+        # segment: the system is asked for its left limit there (time just before b).
         if fused is not None:
             rhs = fused.segment_rhs(a, b, disturbance)
         else:
-            def rhs(t, xx):
-                return sys.dynamics(t, xx, disturbance(t))
+            b_minus = float(np.nextafter(b, -np.inf))
+
+            def rhs(t, xx, b=b, b_minus=b_minus):
+                return sys.dynamics(t if t < b else b_minus, xx, disturbance(t))
         grid = _segment_grid(a, b, scenario.dt)
-        t0, done = a, 0
-        sides = [1.0 if abs(x[i]) >= lim else -1.0 for i, lim in switches]
-        while True:
-            guards = [_guard(i, lim, t0, side) for (i, lim), side in zip(switches, sides)]
-            span = grid[done:]
-            span = span[span >= t0]
-            try:
-                sol = scipy.integrate.solve_ivp(
-                    rhs, (t0, b), x, method=opts.method, t_eval=span, rtol=opts.rtol,
-                    atol=opts.atol, max_step=opts.max_step, events=guards or None)
-            except AuvblocksError as exc:
-                raise SimulationError(
-                    f"scenario {scenario.name!r}: a block failed in segment [{a}, {b}] s "
-                    f"with {opts.method}: {exc}") from exc
-            if sol.status == -1:
-                raise SimulationError(
-                    f"scenario {scenario.name!r}: {opts.method} failed in segment [{a}, {b}] s "
-                    f"near t = {sol.t[-1] if sol.t.size else t0:.9g} s: {sol.message}")
-            nfev += sol.nfev
-            st = np.asarray(sol.t, dtype=float)
-            ts.append(st)
-            xs.append(np.asarray(sol.y, dtype=float).reshape(sys.nstates, st.size))
-            done += st.size
-            if sol.status == 0:
-                x = xs[-1][:, -1].copy()
-                break
-            # a saturation switch: restart the solver exactly on the switching surface
-            hit = [k for k, te in enumerate(sol.t_events) if te.size][0]
-            t0 = float(sol.t_events[hit][0])
-            x = sol.y_events[hit][0].copy()
-            crossed = -sides[hit]  # first crossing since t0: it left the side it started on
-            sides = [1.0 if abs(x[i]) >= lim else -1.0 for i, lim in switches]
-            sides[hit] = crossed
-            nswitch += 1
-            if nswitch > MAX_SWITCHES:
-                raise SimulationError(
-                    f"scenario {scenario.name!r}: more than {MAX_SWITCHES} actuator-limit "
-                    f"switches (chattering at t = {t0:.9g} s); loosen the tolerances or use "
-                    f"actuator_model='saturate_then_filter'")
+        try:
+            sol = scipy.integrate.solve_ivp(
+                rhs, (a, b), x, method=opts.method, t_eval=grid, rtol=opts.rtol,
+                atol=opts.atol, max_step=opts.max_step)
+        except AuvblocksError as exc:
+            raise SimulationError(
+                f"scenario {scenario.name!r}: a block failed in segment [{a}, {b}] s "
+                f"with {opts.method}: {exc}") from exc
+        if sol.status != 0:
+            raise SimulationError(
+                f"scenario {scenario.name!r}: {opts.method} failed in segment [{a}, {b}] s "
+                f"near t = {sol.t[-1] if sol.t.size else a:.9g} s: {sol.message}")
+        nfev += sol.nfev
+        st = np.asarray(sol.t, dtype=float)
+        ts.append(st)
+        xs.append(np.asarray(sol.y, dtype=float).reshape(sys.nstates, st.size))
+        x = xs[-1][:, -1].copy()
     t = np.concatenate(ts)
     X = np.concatenate(xs, axis=1)
     U = np.stack([np.asarray(disturbance(tk), dtype=float) for tk in t], axis=1)
