@@ -28,16 +28,22 @@ def _cases(controller: str, n: int) -> list[dict]:
                        fault_time=50.0)[:n]
 
 
-def _timed(cases, executor=None, workers=None) -> dict:
+def _timed(cases, executor=None, workers=None, save_as: str | None = None) -> dict:
     start = time.perf_counter()
     df = sweep(cases, executor, progress=False, max_workers=workers)
     wall = time.perf_counter() - start
-    peak = df.groupby("worker_pid")["worker_rss_mb"].agg(["first", "max"])
+    if save_as:
+        df.to_csv(OUT / save_as)
+    # peak RSS of each worker after its first, middle and last tenth of the campaign
+    tenth = max(1, len(df) // 10)
+    rss = {f"after_case_{k}": df.iloc[:k].groupby("worker_pid")["worker_rss_mb"].max()
+           .round(1).tolist() for k in (tenth, len(df) // 2, len(df))}
+    cpu = float(df["cpu_time_s"].mean())
     return {"cases": len(df), "failed": int((df["status"] != "ok").sum()), "wall_s": wall,
             "per_minute": 60.0 * len(df) / wall,
-            "mean_case_s": float(df["wall_time_s"].mean()),
-            "rss_first_mb": peak["first"].round(1).tolist(),
-            "rss_peak_mb": peak["max"].round(1).tolist()}
+            "mean_case_wall_s": float(df["wall_time_s"].mean()),
+            "mean_case_cpu_s": cpu, "cpu_bound_per_minute_2_cores": 2 * 60.0 / cpu,
+            "workers": int(df["worker_pid"].nunique()), "peak_rss_mb": rss}
 
 
 def _dask(cases, n_workers: int) -> dict:
@@ -71,11 +77,12 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--json", type=Path, default=OUT / "campaign_throughput.json")
     args = p.parse_args(argv)
     n = 6 if args.quick else args.cases
+    OUT.mkdir(parents=True, exist_ok=True)
     results = {"commit": _commit()}
     for controller in args.controller or ["baseline", "proposed"]:
         cases = _cases(controller, n)
         sweep(cases[:2], progress=False)  # numba caches, imports
-        r = {"local_2proc": _timed(cases, workers=2)}
+        r = {"local_2proc": _timed(cases, workers=2, save_as=f"throughput_{controller}.csv")}
         if not args.no_dask:
             few = cases[:6] if args.quick else cases[:args.dask_cases]
             r["dask_1worker"] = _dask(few, 1)
@@ -85,8 +92,9 @@ def main(argv: list[str] | None = None) -> dict:
         results[controller] = r
         for k, v in r.items():
             print(controller, k, v if not isinstance(v, dict) else
-                  f"{v['cases']} cases, {v['per_minute']:.0f}/min, "
-                  f"peak RSS {v['rss_peak_mb']} MB, failed {v['failed']}")
+                  f"{v['cases']} cases, {v['per_minute']:.0f}/min (CPU-bound on 2 cores: "
+                  f"{v['cpu_bound_per_minute_2_cores']:.0f}/min), peak RSS {v['peak_rss_mb']} MB, "
+                  f"failed {v['failed']}")
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(results, indent=2))
     return results

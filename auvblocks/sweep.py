@@ -76,7 +76,8 @@ DEFAULT_UNCERTAIN = ("vehicle.M", "vehicle.D_lin", "vehicle.D_quad", "vehicle.F_
 #: Metric columns of the results, in order (from :class:`~auvblocks.PaperMetrics`).
 METRIC_COLUMNS = tuple(f.name for f in dataclasses.fields(PaperMetrics))
 #: Run bookkeeping columns of the results.
-RUN_COLUMNS = ("status", "error", "nfev", "wall_time_s", "worker_pid", "worker_rss_mb")
+RUN_COLUMNS = ("status", "error", "nfev", "wall_time_s", "cpu_time_s", "worker_pid",
+               "worker_rss_mb")
 
 
 class CampaignError(AuvblocksError, RuntimeError):
@@ -391,11 +392,12 @@ def run_case(case: Mapping[str, Any]) -> dict[str, Any]:
         The case's parameters, the :data:`METRIC_COLUMNS` (NaN where a value
         does not exist, e.g. a settling time when the error never settles),
         ``status`` ("ok" or "error"), ``error`` (``"Type: message"`` or ""),
-        ``nfev``, ``wall_time_s``, ``worker_pid`` and ``worker_rss_mb`` (peak RSS
-        of the worker process so far).
+        ``nfev``, ``wall_time_s``, ``cpu_time_s`` (CPU time of the worker process
+        for this case), ``worker_pid`` and ``worker_rss_mb`` (peak RSS of the
+        worker process so far).
     """
     row: dict[str, Any] = dict(case)
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     try:
         scenario = build_scenario(case)
         resp = simulate(scenario)
@@ -407,8 +409,8 @@ def run_case(case: Mapping[str, Any]) -> dict[str, Any]:
     except Exception as exc:  # a failed case is a row, never a lost campaign
         row.update({k: float("nan") for k in METRIC_COLUMNS})
         row.update(status="error", error=f"{type(exc).__name__}: {exc}", nfev=-1)
-    row.update(wall_time_s=time.perf_counter() - start, worker_pid=os.getpid(),
-               worker_rss_mb=_rss_mb())
+    row.update(wall_time_s=time.perf_counter() - start, cpu_time_s=time.process_time() - cpu,
+               worker_pid=os.getpid(), worker_rss_mb=_rss_mb())
     return row
 
 
@@ -449,7 +451,7 @@ def sweep(cases: Sequence[Mapping[str, Any]], executor: Executor | None = None,
     pandas.DataFrame
         Ordered as ``cases``, indexed by case number (``case``): the parameter
         columns, :data:`METRIC_COLUMNS`, then ``status``, ``error``, ``nfev``,
-        ``wall_time_s``, ``worker_pid``, ``worker_rss_mb``.
+        ``wall_time_s``, ``cpu_time_s``, ``worker_pid``, ``worker_rss_mb``.
 
     Raises
     ------
@@ -483,7 +485,8 @@ def sweep(cases: Sequence[Mapping[str, Any]], executor: Executor | None = None,
                     result = [{**cases[i], **{k: float("nan") for k in METRIC_COLUMNS},
                                "status": "error",
                                "error": f"{type(exc).__name__}: {exc}", "nfev": -1,
-                               "wall_time_s": float("nan"), "worker_pid": -1,
+                               "wall_time_s": float("nan"), "cpu_time_s": float("nan"),
+                               "worker_pid": -1,
                                "worker_rss_mb": float("nan")} for i in idx]
                 for i, r in zip(idx, result):
                     rows[i] = r

@@ -18,7 +18,7 @@ from auvblocks.params import paper_gains, paper_vehicle  # noqa: E402
 #: Short horizons keep the runs fast; the campaign code does not care about length.
 SHORT = dict(duration=20.0, fault_time=8.0)
 #: Columns that depend on where and how fast a case ran, not on what it computed.
-RUN_ONLY = ["wall_time_s", "worker_pid", "worker_rss_mb"]
+RUN_ONLY = ["wall_time_s", "cpu_time_s", "worker_pid", "worker_rss_mb"]
 
 
 def _few_cases():
