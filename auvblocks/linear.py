@@ -331,7 +331,7 @@ def operating_point(diagram: ct.InterconnectedSystem, kind: str = "hover",
     for _ in range(4):
         lin_k = diagram.linearize(x, u)
         const, ign = _classify_states(np.asarray(lin_k.A), np.asarray(lin_k.B),
-                                      diagram._rhs(0.0, x, u))
+                                      diagram.dynamics(0.0, x, u))
         new_fixed = sorted(set(const) | set(ign))
         if new_fixed == fixed:
             break
@@ -339,7 +339,7 @@ def operating_point(diagram: ct.InterconnectedSystem, kind: str = "hover",
         free = [i for i in range(diagram.nstates) if i not in fixed]
         res = _solve_trim(diagram, x, u, fixed, free)
         x, u = np.asarray(res.states, float), np.asarray(res.inputs, float)
-    f = diagram._rhs(0.0, x, u)
+    f = diagram.dynamics(0.0, x, u)
     residual = float(np.max(np.abs(f[free]))) if free else 0.0
     if not np.all(np.isfinite(f)) or residual > tol:
         worst = free[int(np.argmax(np.abs(f[free])))]
