@@ -28,6 +28,7 @@ from .exceptions import ParameterError
 from .linear import (LOOPS, LoopMargins, analysis_diagram, available_loops,
                      frequency_response, linearize, loop_margins, loop_transfers,
                      operating_point)
+from .params import paper_vehicle
 from .plant import CORIOLIS_OPTIONS
 
 __all__ = ["JSON_KEYS", "MarginRow", "MarginReport", "margin_report", "add_arguments", "run",
@@ -101,6 +102,11 @@ class MarginReport:
         (operating point label, fault, loop) -> L(s) of the baseline (for plots).
     build_time_s : float
         Wall time to build the report [s].
+    limit_cycles : list of dict, optional
+        The describing-function look (``margin_report(describing_function=True)``):
+        one entry per actuator-command loop with ``operating_point``, ``fault``,
+        ``loop``, ``limit`` and ``intersections`` [(amplitude, frequency [rad/s])];
+        None when not computed.
     """
 
     rows: list[MarginRow]
@@ -109,6 +115,23 @@ class MarginReport:
     points: dict = field(default_factory=dict)
     loops: dict = field(default_factory=dict)
     build_time_s: float = 0.0
+    limit_cycles: list | None = None
+
+    def _df_lines(self) -> list[str]:
+        if self.limit_cycles is None:
+            return []
+        hits = [c for c in self.limit_cycles if c["intersections"]]
+        out = [f"Saturation of each actuator command (limits 50 N, 50 N, 30 N m) against its "
+               f"loop, by ct.describing_function_response; {len(self.limit_cycles)} loops "
+               f"checked, {len(hits)} with a predicted limit cycle."]
+        for c in hits:
+            for a, w in c["intersections"]:
+                out.append(f"{c['operating_point']}, fault {c['fault']}, {c['loop']}: "
+                           f"amplitude {a:.4g} (limit {c['limit']:g}) at {w:.3g} rad/s "
+                           f"(period {2 * np.pi / w:.4g} s)")
+        out.append("An intersection on a conditionally stable loop (negative gain margin) "
+                   "marks the edge of the region of attraction, not a sustained oscillation.")
+        return out
 
     # ------------------------------------------------------------------ queries
     def row(self, operating_point: str, fault: int, loop: str, controller: str = "baseline",
@@ -211,6 +234,10 @@ class MarginReport:
                      "NOT identical to the baseline's in some cells (see the full table).")]
         lines += ["", "## All rows", ""] + table(*self._full())
         lines += ["", "## What linear analysis cannot see", "", LIMITATIONS, ""]
+        df = self._df_lines()
+        if df:
+            lines += ["## Describing-function look at the saturation", ""]
+            lines += [df[0], ""] + [f"- {x}" for x in df[1:-1]] + ["", df[-1], ""]
         return "\n".join(lines)
 
     def to_html(self, plots: Sequence[str] = ()) -> str:
@@ -238,6 +265,9 @@ class MarginReport:
                 f"</h2>{table(*self._matrix('baseline'))}<h2>All rows</h2>"
                 f"{table(*self._full())}</div><div class='plots'>{imgs}</div></div>"
                 f"<h2>What linear analysis cannot see</h2><p>{html.escape(LIMITATIONS)}</p>"
+                + ("<h2>Describing-function look at the saturation</h2>"
+                   + "".join(f"<p>{html.escape(x)}</p>" for x in self._df_lines())
+                   if self.limit_cycles is not None else "") +
                 f"</body></html>")
 
     # ------------------------------------------------------------------ plots
@@ -326,7 +356,8 @@ def margin_report(speeds: Sequence[float] = (0.0, 0.5, 1.0, 2.0),
                   loops: Sequence[str] | None = None, *, depth: float = 50.0,
                   coriolis: str = "zero", surface_authority: str = "constant",
                   actuator_model: str = "filter_then_saturate",
-                  allocation: str = "fault_tolerant") -> MarginReport:
+                  allocation: str = "fault_tolerant",
+                  describing_function: bool = False) -> MarginReport:
     """Build the margin matrix.
 
     Parameters
@@ -343,6 +374,12 @@ def margin_report(speeds: Sequence[float] = (0.0, 0.5, 1.0, 2.0),
         Depth of the operating points [m].
     coriolis, surface_authority, actuator_model, allocation :
         Model options (see :func:`auvblocks.linear.analysis_diagram`).
+    describing_function : bool
+        Also look for limit cycles of each actuator-command loop with its saturation
+        (``ct.describing_function_response``; about 0.1 s a loop). The amplitude is
+        that of the command; with ``"filter_then_saturate"`` the clipped signal is
+        the filter output, whose amplitude differs by |G(jw)| (about 1 at the slow
+        frequencies found).
 
     Returns
     -------
@@ -390,8 +427,31 @@ def margin_report(speeds: Sequence[float] = (0.0, 0.5, 1.0, 2.0),
                     report.rows.append(MarginRow(kind, speed, f, lp, c, loop_margins(L)))
                     if c == controllers[0] and L.issiso():
                         report.loops[(label, f, lp)] = L
+    if describing_function:
+        report.limit_cycles = _limit_cycles(report)
     report.build_time_s = time.perf_counter() - start
     return report
+
+
+def _limit_cycles(report: MarginReport) -> list[dict]:
+    import control as ct
+
+    vehicle = paper_vehicle()
+    limits = {"u_f": vehicle.F_lim, "u_a": vehicle.F_lim, "u_y": vehicle.M_lim}
+    omega = np.logspace(-4, 2, 400)
+    out = []
+    for (op, f, lp), L in report.loops.items():
+        if lp not in limits:
+            continue
+        lim = limits[lp]
+        if np.max(np.abs(frequency_response(L, omega))) < 1e-9:
+            continue  # a loop without authority (surface at hover) has no harmonic balance
+        resp = ct.describing_function_response(L, ct.saturation_nonlinearity(lim),
+                                               np.logspace(np.log10(lim), np.log10(lim) + 3,
+                                                           120), omega=omega)
+        out.append({"operating_point": op, "fault": f, "loop": lp, "limit": lim,
+                    "intersections": [(float(a), float(w)) for a, w in resp.intersections]})
+    return out
 
 
 # ---------------------------------------------------------------------- command line
@@ -414,6 +474,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="control-surface moment constant (paper) or growing with u^2")
     parser.add_argument("--out", default="margins", help="output folder (default ./margins)")
     parser.add_argument("--no-plots", action="store_true", help="skip the Bode/Nyquist plots")
+    parser.add_argument("--describing-function", action="store_true",
+                        help="also look for saturation limit cycles (describing functions)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -421,7 +483,8 @@ def run(args: argparse.Namespace) -> int:
     report = margin_report(speeds=args.speed or (0.0, 0.5, 1.0, 2.0),
                            faults=args.fault or (0, 1, 2),
                            controllers=args.controller or CONTROLLERS, depth=args.depth,
-                           coriolis=args.coriolis, surface_authority=args.surface_authority)
+                           coriolis=args.coriolis, surface_authority=args.surface_authority,
+                           describing_function=args.describing_function)
     paths = report.write(args.out, plots=not args.no_plots)
     print(f"margin report ({len(report.rows)} rows, {report.build_time_s:.1f} s) written to "
           f"{Path(args.out)}: " + ", ".join(p.name for p in paths.values()))

@@ -72,3 +72,16 @@ def test_bad_report_input():
         margin_report(speeds=(-1.0,))
     with pytest.raises(TrimError):
         margin_report(speeds=(3.0,), faults=(0,), controllers=("baseline",))
+
+
+def test_describing_function_look():
+    """The front-thruster loop at 2 m/s with the aft thruster failed is conditionally stable
+    (negative gain margin), so its 50 N saturation has a harmonic balance (202 N, 0.024 rad/s
+    measured)."""
+    r = margin_report(speeds=(2.0,), faults=(1,), controllers=("baseline",), loops=("u_f",),
+                      describing_function=True)
+    assert r.row("flight", 1, "u_f").margins.gain_margin_db < 0
+    (cycle,) = r.limit_cycles
+    (a, w), = cycle["intersections"]
+    assert 100 < a < 400 and 0.01 < w < 0.05
+    assert "Describing-function look" in r.to_markdown()
