@@ -769,8 +769,7 @@ def loop_margins(L: ct.StateSpace, omega: NDArray | None = None) -> LoopMargins:
         try:
             dm, dgm, dpm = ct.disk_margins(L, omega, skew=0.0)
             note = ""
-            dm, dgm, dpm = _finite(dm), _finite(dgm), _finite(dpm)
-            dgm = None if dgm is None else 20 * np.log10(dgm)
+            dm, dgm, dpm = _finite(dm), _finite(dgm), _finite(dpm)  # DGM is in dB already
         except ct.ControlMIMONotImplemented:
             dm = dgm = dpm = None
             note = "MIMO disk margin needs slycot: pip install 'auvblocks[mimo]'"
