@@ -246,7 +246,9 @@ def test_mimo_loop(hover):
     except ImportError:
         assert m.disk_margin is None and "slycot" in m.note
     else:  # pragma: no cover - only with the mimo extra
-        assert 0 < m.disk_margin < 2
+        a = m.disk_margin  # measured 0.642, the heave loop's own disk margin
+        assert 0 < a < 2
+        assert m.disk_gain_margin_db == pytest.approx(20 * np.log10((2 + a) / (2 - a)))
 
 
 def test_loop_transfer_from_options():
