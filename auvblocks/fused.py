@@ -252,11 +252,13 @@ class FusedLoop:
         health, delta = self.signals(0.5 * (a + b))
         P, Bm, check = self.params, self.allocations, self._check
         b_minus = float(np.nextafter(b, -np.inf))
+        cos, tol = math.cos, PITCH_SINGULARITY_TOL
         if self._heave_only:
             heave = self.trajectory.heave
 
             def f(t, x):
-                check(t, x)
+                if abs(cos(x[16])) < tol:
+                    check(t, x)
                 ref = np.zeros(18)
                 ref[2], ref[8], ref[14] = heave(t if t < b else b_minus)
                 return _loop_rhs(x, ref, health, delta, disturbance(t), P, Bm)
@@ -264,7 +266,8 @@ class FusedLoop:
             traj = self.trajectory
 
             def f(t, x):
-                check(t, x)
+                if abs(cos(x[16])) < tol:
+                    check(t, x)
                 return _loop_rhs(x, np.asarray(traj(t if t < b else b_minus), dtype=float),
                                  health, delta, disturbance(t), P, Bm)
         return f
@@ -274,7 +277,8 @@ class FusedLoop:
         return self.outputs(np.array([t], dtype=float), np.asarray(x, dtype=float)[:, None],
                             np.asarray(Delta, dtype=float)[:, None])[:, 0]
 
-    def outputs(self, t, X, U, signal_times=None) -> NDArray[np.float64]:
+    def outputs(self, t, X, U, signal_times=None, health=None,
+                deltas=None) -> NDArray[np.float64]:
         """The outputs at many samples, in one compiled loop.
 
         Parameters
@@ -289,21 +293,29 @@ class FusedLoop:
             Times at which to read the reference and fault schedule, if not ``t``
             (:func:`auvblocks.simulate` nudges a segment's first sample past its
             event so that it sees the post-event signals).
+        health, deltas : (3, n) and (n,) arrays, optional
+            The fault schedule's health and the detected delta at each sample, if
+            already known (``simulate`` reads them once per segment).
         """
         t = np.asarray(t, dtype=float)
         ts = t if signal_times is None else np.asarray(signal_times, dtype=float)
         n = t.size
         REF = np.empty((18, n))
-        HEALTH = np.empty((3, n))
-        DELTAS = np.empty(n, dtype=np.int64)
         for k, tk in enumerate(ts):
             REF[:, k] = self.reference(float(tk))
-            HEALTH[:, k], DELTAS[k] = self.signals(float(tk))
+        if health is None or deltas is None:
+            health = np.empty((3, n))
+            deltas = np.empty(n, dtype=np.int64)
+            for k, tk in enumerate(ts):
+                health[:, k], deltas[k] = self.signals(float(tk))
         X = np.ascontiguousarray(X, dtype=float)
-        for k in range(n):
-            self._check(float(t[k]), X[:, k])
-        return _loop_outputs(X, REF, HEALTH, DELTAS, np.ascontiguousarray(U, dtype=float),
-                             self.params, self.allocations)
+        bad = np.flatnonzero(np.abs(np.cos(X[16])) < PITCH_SINGULARITY_TOL)
+        if bad.size:
+            self._check(float(t[bad[0]]), X[:, bad[0]])
+        return _loop_outputs(X, REF, np.ascontiguousarray(health, dtype=float),
+                             np.ascontiguousarray(deltas, dtype=np.int64),
+                             np.ascontiguousarray(U, dtype=float), self.params,
+                             self.allocations)
 
 
 _ALLOCATION_MATRICES = {

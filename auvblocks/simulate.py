@@ -279,17 +279,27 @@ def simulate(scenario: Scenario, *, system: ct.NonlinearIOSystem | None = None,
     t = np.concatenate(ts)
     X = np.concatenate(xs, axis=1)
     U = np.stack([np.asarray(disturbance(tk), dtype=float) for tk in t], axis=1)
-    # At an event the sample just after must see the post-event signals: outputs are
-    # evaluated with the time nudged into the segment that the sample belongs to.
+    # At an event the response holds two samples: the one that ends a segment must see
+    # that segment's signals (the left limit) and the one that starts the next its
+    # post-event signals: outputs are evaluated with the time nudged into the segment
+    # that the sample belongs to.
     first = np.cumsum([len(seg) for seg in ts])[:-1]
+    t_signals = t.copy()
+    t_signals[first] = np.nextafter(t[first], np.inf)
+    t_signals[first - 1] = np.nextafter(t[first - 1], -np.inf)
     if fused is not None:
-        t_signals = t.copy()
-        t_signals[first] = np.nextafter(t[first], np.inf)
-        Y = fused.outputs(t, X, U, signal_times=t_signals)
+        # the fault signals are constant on each segment: read them once per segment
+        health = np.empty((3, t.size))
+        deltas = np.empty(t.size, dtype=np.int64)
+        for (a, b), lo, hi in zip(zip(events[:-1], events[1:]), np.r_[0, first],
+                                  np.r_[first, t.size]):
+            h, d = fused.signals(0.5 * (a + b))
+            health[:, lo:hi] = h[:, None]
+            deltas[lo:hi] = d
+        Y = fused.outputs(t, X, U, signal_times=t_signals, health=health, deltas=deltas)
     else:
-        Y = np.stack([sys.output(tk, X[:, k], U[:, k]) for k, tk in enumerate(t)], axis=1)
-        for k in first:
-            Y[:, k] = sys.output(np.nextafter(t[k], np.inf), X[:, k], U[:, k])
+        Y = np.stack([sys.output(tk, X[:, k], U[:, k]) for k, tk in enumerate(t_signals)],
+                     axis=1)
     wall = time.perf_counter() - start
     resp = ct.TimeResponseData(t, Y, X, U, output_labels=sys.output_labels,
                                state_labels=sys.state_labels, input_labels=sys.input_labels,

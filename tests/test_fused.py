@@ -85,11 +85,15 @@ def _compare(scenario: Scenario):
     # Outputs: the fused path's vectorised evaluation against the diagram's own output
     # function on the same states (some outputs, e.g. F_dot at a limit, are discontinuous
     # in the state, so comparing two trajectories' outputs would test the solver instead).
+    # At an event the sample ending a segment reads the signals just before it, the one
+    # starting the next just after.
     sys = scenario.system("diagram")
-    first = set(np.flatnonzero(np.diff(fused.t) == 0) + 1)  # first samples after events
-    expect = np.stack([sys.output(np.nextafter(tk, np.inf) if k in first else tk,
-                                  fused.states[:, k], fused.inputs[:, k])
-                       for k, tk in enumerate(fused.t)], axis=1)
+    first = np.flatnonzero(np.diff(fused.t) == 0) + 1
+    t_sig = fused.t.copy()
+    t_sig[first] = np.nextafter(t_sig[first], np.inf)
+    t_sig[first - 1] = np.nextafter(t_sig[first - 1], -np.inf)
+    expect = np.stack([sys.output(tk, fused.states[:, k], fused.inputs[:, k])
+                       for k, tk in enumerate(t_sig)], axis=1)
     np.testing.assert_allclose(fused.outputs, expect, rtol=1e-12, atol=1e-9)
     return fused, diagram
 
@@ -165,3 +169,16 @@ def test_bad_block_argument_is_refused():
         fused_closed_loop(controller="lqr")
     with pytest.raises(TypeError, match="faults"):
         fused_closed_loop(faults="aft")
+
+
+@pytest.mark.parametrize("path", ["fused", "diagram"])
+def test_event_samples_see_left_and_right_signals(path):
+    """At the fault time the response holds the pre-fault and the post-fault sample."""
+    resp = simulate(Scenario(controller="proposed", fault="aft", fault_time=2.0, duration=3.0,
+                             path=path))
+    k = np.flatnonzero(resp.time == 2.0)
+    assert k.size == 2
+    health = resp.outputs[list(resp.output_labels).index("health_a")]
+    delta = resp.outputs[list(resp.output_labels).index("delta")]
+    assert health[k].tolist() == [1.0, 0.0]
+    assert delta[k].tolist() == [0.0, 1.0]
