@@ -275,10 +275,9 @@ class MarginReport:
              ) -> list[str]:
         """Bode and Nyquist plots of ``loops`` at each operating point, the fault states
         overlaid; returns the file names written into ``out_dir``."""
-        import matplotlib
-
-        matplotlib.use("Agg", force=False)
-        import matplotlib.pyplot as plt
+        # Figures made without pyplot: no backend is switched and nothing is shown.
+        from matplotlib.figure import Figure
+        from matplotlib.patches import Circle
 
         out_dir = Path(out_dir)
         omega = np.logspace(-4, 2, 600)
@@ -289,9 +288,10 @@ class MarginReport:
                 ops.append(op)
         for op in ops:
             slug = op.replace(" ", "_").replace("/", "").replace(".", "p")
-            fig_b, axb = plt.subplots(2, len(loops), figsize=(5 * len(loops), 6), squeeze=False)
-            fig_n, axn = plt.subplots(1, len(loops), figsize=(5 * len(loops), 4.5),
-                                      squeeze=False)
+            fig_b = Figure(figsize=(5 * len(loops), 6))
+            axb = fig_b.subplots(2, len(loops), squeeze=False)
+            fig_n = Figure(figsize=(5 * len(loops), 4.5))
+            axn = fig_n.subplots(1, len(loops), squeeze=False)
             for j, lp in enumerate(loops):
                 for (o, f, name), L in self.loops.items():
                     if o != op or name != lp:
@@ -315,7 +315,7 @@ class MarginReport:
                 axb[0, j].legend(fontsize=8)
                 ax = axn[0, j]
                 ax.plot([-1], [0], "r+", ms=12)
-                ax.add_patch(plt.Circle((-1, 0), 1.0, fill=False, ls="--", lw=0.5))
+                ax.add_patch(Circle((-1, 0), 1.0, fill=False, ls="--", lw=0.5))
                 ax.set_xlim(-3, 1.5)
                 ax.set_ylim(-2.5, 2.5)
                 ax.set_aspect("equal")
@@ -329,7 +329,6 @@ class MarginReport:
             for fig, kind in ((fig_b, "bode"), (fig_n, "nyquist")):
                 name = f"{kind}_{slug}.png"
                 fig.savefig(out_dir / name, dpi=80)
-                plt.close(fig)
                 files.append(name)
         return files
 
