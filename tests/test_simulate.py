@@ -193,12 +193,6 @@ def test_fault_onset_has_two_samples_and_the_later_is_failed(surface_at_onset):
     assert np.all(y["M_y"][(resp.t > 0.1) & (resp.t < T_FAULT)] != 0.0)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "simulate.py evaluates the last sample of a segment at t = event time, where the "
-    "time-driven signals (health, delta, and so F of the failed actuator) already have "
-    "their post-event values: the 'just before' sample shows delta = 2, M_y = 0 while its "
-    "state is still pre-fault. It should be evaluated at nextafter(t, -inf). Reported; "
-    "simulate.py is owned elsewhere."))
 def test_fault_onset_earlier_sample_is_still_healthy(surface_at_onset):
     resp, at, y = surface_at_onset
     assert (y["delta"][at[0]], y["health_y"][at[0]]) == (0.0, 1.0)
