@@ -46,8 +46,10 @@ PATHS = ("fused", "diagram")
 class SolverOptions:
     """Integrator settings for ``scipy.integrate.solve_ivp``.
 
-    The defaults were chosen by the accuracy/cost study in
-    ``analysis/solver_study.py`` (see ``analysis/solver_study.md``).
+    The field defaults are the baseline's settings; a :class:`Scenario` built
+    without ``solver`` takes :func:`default_solver` of its controller, chosen by
+    the accuracy/cost study in ``analysis/solver_study.py`` (results in
+    ``analysis/solver_study.md``).
     """
 
     method: str = "LSODA"
@@ -68,9 +70,20 @@ def default_solver(controller: str) -> SolverOptions:
 
     Chosen by measurement (``analysis/solver_study.md``): accuracy against a
     tight-tolerance reference and cost, per controller.
+
+    - baseline: LSODA, rtol 1e-6, atol 1e-8. Every paper metric equals the
+      rtol 1e-10 reference's to the printed digit; max |z error| < 2e-5 m,
+      max |theta error| < 3e-5 deg; the cheapest method at that accuracy.
+    - proposed: LSODA, rtol 1e-8, atol 1e-10. The saturation-aware law switches
+      at the actuator limits (F_dot jumps between xi_dot and 0 with the barrier
+      weight near 1): Radau and BDF fail there below rtol 1e-4 and RK45 below
+      1e-6, and at rtol 1e-6 LSODA's pitch metrics are still off by up to 6 deg.
+      At 1e-8 they agree with a 1e-9 run to about 1e-3 deg.
     """
     choice(controller, "controller", CONTROLLERS)
-    return SolverOptions()
+    if controller == "proposed":
+        return SolverOptions(method="LSODA", rtol=1e-8, atol=1e-10)
+    return SolverOptions(method="LSODA", rtol=1e-6, atol=1e-8)
 
 
 @dataclass(frozen=True)
