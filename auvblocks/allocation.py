@@ -10,6 +10,7 @@ import control as ct
 import numpy as np
 from numpy.typing import NDArray
 
+from . import kernels as _k
 from ._checks import choice
 from .exceptions import ParameterError
 from .params import Vehicle
@@ -34,8 +35,8 @@ def actuator_forces(F, L_f: float, L_a: float) -> NDArray[np.float64]:
     ``F`` is [F_f, F_a, M_y] [N, N, N m]. Heave is positive down and pitch
     positive nose-up, so the aft thruster (behind the origin) pitches the nose up.
     """
-    F_f, F_a, M_y = F
-    return np.array([0.0, 0.0, F_f + F_a, 0.0, M_y + L_a * F_a - L_f * F_f, 0.0])
+    F_f, F_a, M_y = (float(f) for f in F)
+    return _k.actuator_forces(F_f, F_a, M_y, float(L_f), float(L_a))
 
 
 def configuration_matrix(L_f: float, L_a: float) -> NDArray[np.float64]:
@@ -157,7 +158,7 @@ def _switched_allocation(matrix_of, vehicle, name):
     mats = {k: matrix_of(k, L_f, L_a) for k in FAULT_STATES}
 
     def outfcn(t, x, u, params):
-        return mats[fault_state(u[2])] @ u[:2]
+        return _k.allocate(mats[fault_state(u[2])], float(u[0]), float(u[1]))
 
     return ct.nlsys(None, outfcn, inputs=["tauc_Z", "tauc_M", DELTA_SIGNAL],
                     outputs=list(COMMANDS), name=name)
@@ -187,7 +188,7 @@ def nominal_allocation(vehicle: Vehicle, *, name: str = "allocation"):
     B0 = allocation_matrix(0, vehicle.L_f, vehicle.L_a)
 
     def outfcn(t, x, u, params):
-        return B0 @ u[:2]
+        return _k.allocate(B0, float(u[0]), float(u[1]))
 
     return ct.nlsys(None, outfcn, inputs=["tauc_Z", "tauc_M", DELTA_SIGNAL],
                     outputs=list(COMMANDS), name=name)

@@ -12,8 +12,7 @@ trajectories) and ``ct.linearize``, ``ct.find_operating_point`` and
 
 What is not compiled: the reference trajectory and the fault schedule, which
 are user objects evaluated in Python at each time (the allocation matrices
-B_bar(delta) and the configuration matrix of Eq. 13 are computed once, by the
-functions of :mod:`auvblocks.allocation`).
+B_bar(delta) are computed once, by the functions of :mod:`auvblocks.allocation`).
 
 The system also carries a :class:`FusedLoop` (attribute ``fused``) that
 :func:`auvblocks.simulate` uses to skip python-control's per-call overhead and
@@ -33,11 +32,10 @@ from numpy.typing import NDArray
 from . import kernels as _k
 from ._checks import choice
 from .actuators import ACTUATOR_MODELS
-from .allocation import (FAULT_STATES, allocation_matrix, configuration_matrix,
-                         pseudo_inverse_matrix)
+from .allocation import FAULT_STATES, allocation_matrix, pseudo_inverse_matrix
 from .controllers import CONTROLLERS
 from .diagram import ALLOCATIONS, DIAGRAM_OUTPUTS, default_allocation
-from .exceptions import SingularityError
+from .exceptions import ParameterError, SingularityError
 from .faults import FaultSchedule, detect
 from .gnc import PITCH_SINGULARITY_TOL
 from .params import Gains, Vehicle, paper_gains, paper_vehicle
@@ -57,7 +55,7 @@ NOUTPUTS = len(DIAGRAM_OUTPUTS)
 
 # Layout of the packed parameter vector (see pack_parameters).
 _M, _MINV, _DLIN, _DQUAD, _KP, _LAM, _KD = 0, 36, 72, 78, 84, 90, 96
-_LIM, _K, _A1, _A2, _RBG, _RBB, _T = 102, 105, 108, 111, 114, 117, 120
+_LIM, _K, _A1, _A2, _RBG, _RBB, _LF, _LA = 102, 105, 108, 111, 114, 117, 120, 121
 _GAMMA, _LAMBDA, _EPS, _W, _B = 126, 127, 128, 129, 130
 _PROPOSED, _FILTER_FIRST, _CORIOLIS, _RESTORING = 131, 132, 133, 134
 _NPARAM = 135
@@ -71,8 +69,8 @@ def pack_parameters(*, controller: str, actuator_model: str, vehicle: Vehicle, g
     -------
     (135,) array
         M, M^-1, damping, gains, limits, saturation weights, actuator lags,
-        centres of gravity/buoyancy, the configuration matrix of Eq. 13 and
-        the option flags, at the offsets the compiled kernel reads.
+        centres of gravity/buoyancy, the lever arms of Eq. 13 and the option
+        flags, at the offsets the compiled kernel reads.
     """
     P = np.zeros(_NPARAM)
     P[_M:_M + 36] = vehicle.M.ravel()
@@ -89,7 +87,7 @@ def pack_parameters(*, controller: str, actuator_model: str, vehicle: Vehicle, g
     P[_A2:_A2 + 3] = [a2 for _, a2 in lags]
     P[_RBG:_RBG + 3] = vehicle.r_bg
     P[_RBB:_RBB + 3] = vehicle.r_bb
-    P[_T:_T + 6] = configuration_matrix(vehicle.L_f, vehicle.L_a).ravel()
+    P[_LF], P[_LA] = vehicle.L_f, vehicle.L_a
     P[_GAMMA], P[_LAMBDA], P[_EPS] = gains.gamma, gains.lam, gains.eps
     P[_W], P[_B] = vehicle.W, vehicle.B
     P[_PROPOSED] = float(controller == "proposed")
@@ -135,14 +133,9 @@ def _loop_eval(x, ref, health, delta, Delta, P, Bm, xdot, y):
         tau_c, s = _k.pid_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, Delta_hat, M, D_lin,
                               D_quad, Kp, Lam, Kd, coriolis)
     # allocation (Eq. 14 / 18): u = B_bar(delta) [tauc_Z, tauc_M]
-    u_cmd = np.empty(3)
-    for i in range(3):
-        u_cmd[i] = Bm[delta, i, 0] * tau_c[2] + Bm[delta, i, 1] * tau_c[4]
-    # actuator map (Eq. 13) through the configuration matrix T
-    tau = np.zeros(6)
-    for i in range(3):
-        tau[2] += P[_T + i] * F[i]
-        tau[4] += P[_T + 3 + i] * F[i]
+    u_cmd = _k.allocate(Bm[delta].copy(), tau_c[2], tau_c[4])
+    # actuator map (Eq. 13)
+    tau = _k.actuator_forces(F[0], F[1], F[2], P[_LF], P[_LA])
     # plant (Eqs. 1-2)
     eta_dot, nu_dot = _k.fossen_rhs(eta, nu, tau, Delta, M, M_inv, D_lin, D_quad, coriolis,
                                     int(P[_RESTORING]), P[_W], P[_B], P[_RBG:_RBG + 3].copy(),
@@ -330,6 +323,8 @@ def fused_closed_loop(*, controller: str = "baseline", allocation: str | None = 
                       vehicle: Vehicle | None = None, gains: Gains | None = None,
                       reference: Trajectory | None = None, faults: FaultSchedule | None = None,
                       coriolis: str = "zero", restoring: str = "zero",
+                      main_thruster=None, surface_authority: str = "constant",
+                      remove_failed: bool = False,
                       name: str = "auv") -> ct.NonlinearIOSystem:
     """The closed loop of Figure 5 as one compiled ``ct.nlsys``.
 
@@ -338,6 +333,11 @@ def fused_closed_loop(*, controller: str = "baseline", allocation: str | None = 
     controller, allocation, actuator_model, vehicle, gains, reference, faults, \
 coriolis, restoring, name
         As for :func:`auvblocks.closed_loop`.
+    main_thruster, surface_authority, remove_failed
+        The flight options of :func:`auvblocks.closed_loop`; only their defaults
+        (no main thruster, constant surface authority, failed actuator kept) are
+        fused. Anything else raises :class:`ParameterError`: build that loop with
+        :func:`auvblocks.closed_loop` (``Scenario(path="diagram")``).
 
     Returns
     -------
@@ -351,8 +351,16 @@ coriolis, restoring, name
     -----
     Same equations as the diagram (Eqs. 1-2, 3-4 or 30, 13, 14/18, 36-39),
     evaluated in one call instead of python-control's fixed-point pass over ten
-    blocks: about 100 times cheaper per right-hand-side evaluation.
+    blocks: 50-100 times cheaper per right-hand-side evaluation (measured in
+    ``analysis/bench/run.py``).
     """
+    for arg, value, default in (("main_thruster", main_thruster, None),
+                                ("surface_authority", surface_authority, "constant"),
+                                ("remove_failed", remove_failed, False)):
+        if value != default:
+            raise ParameterError(
+                f"fused_closed_loop supports only {arg}={default!r}, got {value!r}; use "
+                f"auvblocks.closed_loop (the block diagram) for this option")
     choice(controller, "controller", CONTROLLERS)
     allocation = default_allocation(controller) if allocation is None else allocation
     choice(allocation, "allocation", ALLOCATIONS)

@@ -44,6 +44,7 @@ __all__ = [
     "NUMBA", "Smtrx", "Rzyx", "Tzyx", "Tzyx_inv", "J", "J_inv", "J_dot", "J_inv_dot",
     "m2c", "gvect", "damping_force", "fossen_rhs", "pid_law", "saturation_sum",
     "saturation_compensation", "saturation_aware_law", "actuator_rhs", "actuator_output",
+    "actuator_forces", "allocate",
 ]
 
 
@@ -324,3 +325,21 @@ def actuator_output(xi, xi_dot, healthy, limit, filter_first):
     if not filter_first or abs(xi) < limit:
         return xi, xi_dot
     return np.copysign(limit, xi), 0.0
+
+
+@jit
+def actuator_forces(F_f, F_a, M_y, L_f, L_a):
+    """tau = [0, 0, F_f + F_a, 0, M_y + L_a F_a - L_f F_f, 0] (Eq. 13)."""
+    tau = np.zeros(6)
+    tau[2] = F_f + F_a
+    tau[4] = M_y + L_a * F_a - L_f * F_f
+    return tau
+
+
+@jit
+def allocate(B, tauc_Z, tauc_M):
+    """u = B [tauc_Z, tauc_M] for a (3, 2) allocation matrix B_bar (Eqs. 14, 18)."""
+    u = np.empty(3)
+    for i in range(3):
+        u[i] = B[i, 0] * tauc_Z + B[i, 1] * tauc_M
+    return u

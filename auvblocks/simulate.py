@@ -10,7 +10,8 @@ Two equivalent systems can be integrated (``Scenario.path``): ``"fused"`` (the
 default), one compiled system from :func:`auvblocks.fused.fused_closed_loop`,
 or ``"diagram"``, the ten-block ``ct.interconnect`` of
 :func:`auvblocks.closed_loop`. They have the same states, inputs and outputs
-and give the same trajectories; the fused one is about 50-100 times faster.
+and give the same trajectories; the fused one is 15-40 times faster end to end
+(``analysis/bench/run.py``).
 """
 
 from __future__ import annotations

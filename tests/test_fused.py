@@ -6,9 +6,9 @@ rounding, and an adaptive solver takes the same steps on both. The trajectory
 tests hold both to 1e-6 m and 1e-6 rad (the brief of issue 4); in practice the
 difference is at the level of rounding.
 
-The diagram costs ~0.5 ms per right-hand-side evaluation, so the proposed
-controller (~80 000 evaluations over 300 s) is compared over a shortened
-horizon in the fast tests: 8 s with the fault at 6 s, which covers the
+The diagram costs ~0.5-1 ms per right-hand-side evaluation, so the proposed
+controller (~100 000 evaluations over 300 s at its default rtol 1e-8) is
+compared over a shortened horizon in the fast tests: 8 s with the fault at 6 s, which covers the
 actuator-limit crossings at t = 5 s (where Eq. 30's barrier term is active and
 stiff) and a fault switch. The full paper scenarios run in the slow tests.
 """
@@ -182,3 +182,10 @@ def test_event_samples_see_left_and_right_signals(path):
     delta = resp.outputs[list(resp.output_labels).index("delta")]
     assert health[k].tolist() == [1.0, 0.0]
     assert delta[k].tolist() == [0.0, 1.0]
+
+
+@pytest.mark.parametrize("option", [dict(surface_authority="speed_squared"),
+                                    dict(remove_failed=True)])
+def test_unfused_diagram_options_are_refused(option):
+    with pytest.raises(ParameterError, match=next(iter(option))):
+        fused_closed_loop(**option)
