@@ -1,10 +1,12 @@
 """The fused closed loop against the ten-block diagram it replaces.
 
 The fused system calls the same compiled kernels as the blocks, wired as in the
-diagram, so its right-hand side and outputs agree with the interconnect's to
-rounding, and an adaptive solver takes the same steps on both. The trajectory
-tests hold both to 1e-6 m and 1e-6 rad (the brief of issue 4); in practice the
-difference is at the level of rounding.
+diagram, so its right-hand side and outputs are the same arithmetic as the
+interconnect's and an adaptive solver takes the same steps on both (today the
+trajectories are bitwise equal). The tests bound the difference instead of
+asserting equality - 1e-6 m and 1e-6 rad on the pose (issue 4), 10 rtol of each
+state's range - so that a harmless change in the order of a block's operations,
+which the solver amplifies to about its tolerance, does not fail them.
 
 The diagram costs ~0.5-1 ms per right-hand-side evaluation, so the proposed
 controller (~100 000 evaluations over 300 s at its default rtol 1e-8) is
