@@ -53,7 +53,8 @@ def Rz(a):
 @given(vec3, vec3)
 def test_smtrx_is_the_cross_product(a, b):
     # Same products, different summation order: the two differ by a few ulp of |a||b|.
-    tol = 8 * EPS * (np.linalg.norm(a) * np.linalg.norm(b) + 1e-300)
+    # max|a_i| max|b_j| bounds every product without squaring (norm() underflows at 1e-249).
+    tol = 16 * EPS * (np.abs(a).max() * np.abs(b).max()) + 1e-300
     np.testing.assert_allclose(gnc.Smtrx(a) @ b, np.cross(a, b), rtol=0, atol=tol)
 
 
