@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import multiprocessing as mp
 from pathlib import Path
 
 import matplotlib
@@ -31,6 +32,7 @@ from auvblocks.metrics import signal  # noqa: E402
 from auvblocks.params import paper_vehicle  # noqa: E402
 from auvblocks.reference import ramp_reference  # noqa: E402
 from auvblocks.reproduce import PAPER_TABLES  # noqa: E402
+from auvblocks.simulate import default_solver  # noqa: E402
 
 FAULTS = {"aft": 50.0, "surface": 25.0}
 
@@ -44,19 +46,47 @@ def scenario(fault: str, **changes) -> Scenario:
 def variants(quick: bool):
     """(label, Scenario changes) of the sensitivity table."""
     g = paper_gains()
-    default = SolverOptions()
-    rows = [("default", {})]
+    default = default_solver("proposed")
+    rows = [("default (LSODA rtol 1e-8)", {})]
     rows += [(f"eps = {e:g}", {"gains": g.replace(eps=e)}) for e in (1e-9, 1e-4, 1e-2)]
     rows += [(f"lambda = {lam:g}", {"gains": g.replace(lam=lam)}) for lam in (0.05, 0.2)]
     rows += [(f"rtol = {rt:g}", {"solver": dataclasses.replace(default, rtol=rt, atol=rt * 1e-2)})
-             for rt in ((1e-8,) if quick else (1e-5, 1e-7, 1e-8))]
+             for rt in ((1e-6,) if quick else (1e-5, 1e-6, 1e-7))]
     rows += [("saturate, then filter", {"actuator_model": "saturate_then_filter"})]
     if not quick:
-        rows += [("solver RK45", {"solver": dataclasses.replace(default, method="RK45")})]
+        rows += [("solver RK45, rtol 1e-6", {"solver": SolverOptions("RK45", 1e-6, 1e-8)})]
         rows += [(f"corner pulse {w:g} s", {"reference": ramp_reference(pulse_width=w)})
                  for w in (0.005, 0.05)]
         rows += [("corner impulses dropped", {"reference": ramp_reference(corner="none")})]
     return rows
+
+
+def _run(fault, changes, queue):
+    resp = simulate(scenario(fault, **changes))
+    queue.put((paper_metrics(resp).as_dict(), resp.wall_time, resp.nfev,
+               resp if fault == "aft" else None))
+
+
+def run_with_budget(fault: str, changes: dict, budget_s: float):
+    """Simulate in a child process; None if it does not finish within ``budget_s``.
+
+    Some variants (a steeper barrier, tighter tolerances) make the sliding phase
+    after the aft fault so stiff that LSODA's step count explodes; a budget keeps
+    the study bounded and the table says which runs did not finish.
+    """
+    ctx = mp.get_context("fork")
+    queue = ctx.Queue()
+    proc = ctx.Process(target=_run, args=(fault, changes, queue))
+    proc.start()
+    try:
+        result = queue.get(timeout=budget_s)
+    except Exception:  # queue.Empty: over budget
+        result = None
+    proc.join(timeout=1.0)
+    if proc.is_alive():
+        proc.terminate()
+        proc.join()
+    return result
 
 
 def barrier_rate(resp) -> np.ndarray:
@@ -96,39 +126,68 @@ def plot_leak(resp, path: Path):
     plt.close(fig)
 
 
+def plot_traces(traces: dict, path: Path):
+    """Pitch error after the aft fault for each variant of the sensitivity table."""
+    fig, ax = plt.subplots(figsize=(9, 5))
+    for i, (label, (t, th)) in enumerate(traces.items()):
+        m = (t >= 40) & (t <= 130)
+        default = label.startswith("default")
+        ax.plot(t[m], th[m], lw=2.2 if default else 1.0, label=label, zorder=3 if default else 2,
+                color="k" if default else plt.cm.tab20(i % 20), ls="-" if i % 2 else "--")
+    ax.axhspan(-0.5, 0.5, color="0.85", zorder=0)
+    ax.axvline(50, color="0.4", ls=":", lw=0.8)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("pitch error (deg)")
+    ax.set_title("Proposed controller, aft failure at 50 s: pitch error under each variant",
+                 fontsize=10)
+    ax.legend(fontsize=7, ncol=2)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--out", default="analysis/out/proposed_pitch")
+    ap.add_argument("--budget", type=float, default=60.0,
+                    help="wall-time budget per run [s] (default 60)")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
 
-    table = {}
+    table, traces = {}, {}
     keys = ("pitch_pre_fault_peak_deg", "pitch_post_fault_peak_deg", "pitch_settling_s",
             "pitch_rms_deg", "depth_settling_s")
     print(f"{'variant':<26}{'fault':>8}" + "".join(f"{k[:18]:>20}" for k in keys) + f"{'wall s':>8}")
     for label, changes in variants(args.quick):
         for fault in FAULTS:
-            resp = simulate(scenario(fault, **changes))
-            m = paper_metrics(resp).as_dict()
-            table.setdefault(label, {})[fault] = {**m, "wall_time_s": resp.wall_time,
-                                                  "nfev": resp.nfev}
+            result = run_with_budget(fault, changes, args.budget)
+            if result is None:
+                table.setdefault(label, {})[fault] = None
+                print(f"{label:<26}{fault:>8}   did not finish within {args.budget:g} s",
+                      flush=True)
+                continue
+            m, wall, nfev, resp = result
+            table.setdefault(label, {})[fault] = {**m, "wall_time_s": wall, "nfev": nfev}
             cells = "".join(f"{'never' if m[k] is None else f'{m[k]:.1f}':>20}" for k in keys)
-            print(f"{label:<26}{fault:>8}{cells}{resp.wall_time:8.1f}", flush=True)
-            if label == "default" and fault == "aft":
+            print(f"{label:<26}{fault:>8}{cells}{wall:8.1f}", flush=True)
+            if resp is not None:
+                traces[label] = (resp.time, np.degrees(signal(resp, "theta")))
+            if resp is not None and label.startswith("default"):
                 plot_leak(resp, out / "barrier_leak_aft.png")
-                i = np.argmax((resp.time > 50.5) & (np.abs(np.degrees(signal(resp, "theta")))
-                                                    < 0.5))
-                first_back = float(resp.time[i])
                 th = np.abs(np.degrees(signal(resp, "theta")))
                 w = (resp.time >= 50) & (resp.time <= 53)
-                table["default"]["aft_first_seconds"] = {
+                back = (resp.time > resp.time[w][np.argmax(th[w])]) & (th < 0.5)
+                table[label]["aft_first_seconds"] = {
                     "peak_deg_50_53s": float(th[w].max()),
                     "peak_time_s": float(resp.time[w][np.argmax(th[w])]),
-                    "back_in_band_s": first_back}
+                    "back_in_band_s": float(resp.time[np.argmax(back)])}
+                print("   aft, first seconds after the fault:", table[label]["aft_first_seconds"])
     print("paper:", {k: {kk: PAPER_TABLES[f"proposed_{k}"][kk] for kk in keys} for k in FAULTS})
     (out / "sensitivity.json").write_text(json.dumps(table, indent=2))
+    plot_traces(traces, out / "pitch_sensitivity_aft.png")
     return table
 
 
