@@ -48,8 +48,10 @@ def variants(quick: bool):
     g = paper_gains()
     default = default_solver("proposed")
     rows = [("default (LSODA rtol 1e-8)", {})]
-    rows += [(f"eps = {e:g}", {"gains": g.replace(eps=e)}) for e in (1e-9, 1e-4, 1e-2)]
-    rows += [(f"lambda = {lam:g}", {"gains": g.replace(lam=lam)}) for lam in (0.05, 0.2)]
+    rows += [(f"eps = {e:g}", {"gains": g.replace(eps=e)})
+             for e in ((1e-2,) if quick else (1e-9, 1e-4, 1e-2))]
+    if not quick:
+        rows += [(f"lambda = {lam:g}", {"gains": g.replace(lam=lam)}) for lam in (0.05, 0.2)]
     rows += [(f"rtol = {rt:g}", {"solver": dataclasses.replace(default, rtol=rt, atol=rt * 1e-2)})
              for rt in ((1e-6,) if quick else (1e-5, 1e-6, 1e-7))]
     rows += [("saturate, then filter", {"actuator_model": "saturate_then_filter"})]

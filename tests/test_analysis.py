@@ -1,0 +1,55 @@
+"""Smoke runs of every study in analysis/ with --quick, as CI runs them.
+
+They check that each script still runs end to end on the public API and
+writes what it says; the studies' numbers are in their .md write-ups.
+"""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).parent.parent
+
+
+def _run(args, tmp_path):
+    proc = subprocess.run([sys.executable, *args], cwd=ROOT, capture_output=True, text=True,
+                          timeout=600, env={**os.environ, "MPLBACKEND": "Agg"})
+    assert proc.returncode == 0, f"{args[0]} failed:\n{proc.stdout[-2000:]}\n{proc.stderr[-3000:]}"
+    return proc.stdout
+
+
+@pytest.mark.slow
+def test_proposed_pitch_quick(tmp_path):
+    out = _run(["analysis/proposed_pitch.py", "--quick", "--out", str(tmp_path)], tmp_path)
+    table = json.loads((tmp_path / "sensitivity.json").read_text())
+    assert "default (LSODA rtol 1e-8)" in table and "aft" in table["default (LSODA rtol 1e-8)"]
+    assert (tmp_path / "barrier_leak_aft.png").stat().st_size > 10_000
+    assert "paper:" in out
+
+
+@pytest.mark.slow
+def test_bench_quick(tmp_path):
+    _run(["analysis/bench/run.py", "--quick", "--json", str(tmp_path / "bench.json")], tmp_path)
+    data = json.loads((tmp_path / "bench.json").read_text())
+    names = {"baseline_none", "baseline_aft", "baseline_surface", "proposed_aft",
+             "proposed_surface"}
+    assert set(data["scenarios"]) == names
+    for row in data["scenarios"].values():
+        assert {"diagram_s", "default_s", "floor_s", "diagram_evals", "default_evals",
+                "floor_evals"} <= set(row)
+
+
+@pytest.mark.slow
+def test_solver_study_quick(tmp_path):
+    _run(["analysis/solver_study.py", "--quick"], tmp_path)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("script", ["analysis/fault_time_sweep.py", "analysis/monte_carlo.py"])
+def test_campaign_study_quick(script, tmp_path):
+    _run([script, "--quick", "--out", str(tmp_path)], tmp_path)
+    assert any(tmp_path.iterdir())
