@@ -196,10 +196,14 @@ class MarginReport:
         body = []
         for r in self.rows:
             m = r.margins
+            # a MIMO loop has no classical margins: a missing value is "not applicable"
+            # (or, for its disk margin without slycot, "not computed"), never infinite
+            fmt = self._fmt if "," not in r.loop else (
+                lambda v, digits=3: "n/a" if v is None else self._fmt(v, digits))
             body.append([_label(r.operating_point, r.speed), str(r.fault), r.loop, r.controller,
-                         self._fmt(m.gain_margin_db), self._fmt(m.phase_margin_deg),
-                         self._fmt(m.gain_crossover_rad_s), self._fmt(m.phase_crossover_rad_s),
-                         self._fmt(m.delay_margin_s), self._fmt(m.disk_margin),
+                         fmt(m.gain_margin_db), fmt(m.phase_margin_deg),
+                         fmt(m.gain_crossover_rad_s), fmt(m.phase_crossover_rad_s),
+                         fmt(m.delay_margin_s), fmt(m.disk_margin),
                          self._fmt(m.peak_sensitivity), "yes" if m.stable else "NO", m.note])
         return head, body
 
