@@ -10,13 +10,16 @@ from .exceptions import ParameterError
 def choice(value, name: str, options):
     """Return ``value`` if it is one of ``options``, else raise naming them."""
     if value not in options:
-        raise ParameterError(f"{name} must be one of {sorted(map(repr, options))}, got {value!r}")
+        listed = ", ".join(repr(o) for o in options)
+        raise ParameterError(f"{name} must be one of {listed}, got {value!r}")
     return value
 
 
 def real(value, name: str, *, lo: float | None = None, lo_open: bool = False,
          hi: float | None = None) -> float:
     """A finite float, optionally bounded below (>= lo, or > lo) and above (<= hi)."""
+    if isinstance(value, (str, bytes, bool)):
+        raise ParameterError(f"{name} must be a real number, got {value!r}")
     try:
         v = float(value)
     except (TypeError, ValueError) as exc:

@@ -10,6 +10,8 @@ import argparse
 import importlib
 import sys
 
+from .exceptions import AuvblocksError
+
 #: sub-command -> (module, help). The module provides add_arguments(parser) and run(args).
 COMMANDS = {
     "reproduce": ("auvblocks.reproduce", "run the paper's five scenarios; Tables 3-4, Figs 6-11"),
@@ -38,7 +40,11 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args._module is None:
         parser.error(f"the {args.command!r} command is not available in this installation")
-    return int(args._module.run(args) or 0)
+    try:
+        return int(args._module.run(args) or 0)
+    except AuvblocksError as exc:
+        print(f"auvblocks {args.command}: error: {exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":  # pragma: no cover

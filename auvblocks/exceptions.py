@@ -7,7 +7,8 @@ call without opening the library.
 
 from __future__ import annotations
 
-__all__ = ["AuvblocksError", "ParameterError", "SignalError", "SimulationError", "SingularityError", "TrimError"]
+__all__ = ["AuvblocksError", "ParameterError", "SignalError", "SimulationError", "SingularityError", "TrimError",
+           "MissingExtraError"]
 
 
 class AuvblocksError(Exception):
@@ -28,6 +29,10 @@ class SimulationError(AuvblocksError, RuntimeError):
 
 class SingularityError(AuvblocksError, ArithmeticError):
     """The zyx Euler kinematics are singular (pitch at +/-90 deg)."""
+
+
+class MissingExtraError(AuvblocksError, ImportError):
+    """An optional dependency is not installed; the message names the extra to install."""
 
 
 class TrimError(AuvblocksError, RuntimeError):

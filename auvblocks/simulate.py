@@ -151,7 +151,9 @@ class Scenario:
                 f"fault_time must be before the end of the horizon (duration = {duration} s), "
                 f"got {ft} s"
             )
-        real(self.dt, "dt", lo=0.0, lo_open=True, hi=duration)
+        dt = real(self.dt, "dt", lo=0.0, lo_open=True, hi=duration)
+        for field_name, value in (("duration", duration), ("fault_time", ft), ("dt", dt)):
+            object.__setattr__(self, field_name, value)
         if self.reference is not None and not isinstance(self.reference, Trajectory):
             raise ParameterError(f"reference must be a Trajectory, got {self.reference!r}")
         if self.vehicle is not None and not isinstance(self.vehicle, Vehicle):

@@ -44,7 +44,7 @@ from typing import Any
 
 import numpy as np
 
-from .exceptions import AuvblocksError, ParameterError
+from .exceptions import AuvblocksError, MissingExtraError, ParameterError
 from .metrics import PaperMetrics, paper_metrics
 from .params import Gains, Vehicle, paper_gains, paper_vehicle
 from .simulate import Scenario, SolverOptions, simulate
@@ -458,8 +458,13 @@ def sweep(cases: Sequence[Mapping[str, Any]], executor: Executor | None = None,
     ParameterError
         An invalid case, before anything runs.
     """
-    import pandas as pd
-    from tqdm.auto import tqdm
+    try:
+        import pandas as pd
+        from tqdm.auto import tqdm
+    except ImportError as exc:
+        raise MissingExtraError(
+            f"sweep needs the campaign extra ({exc.name} is missing): "
+            "pip install 'auvblocks[campaign]'") from exc
 
     cases = [_normalise(c, i) for i, c in enumerate(cases)]
     if chunksize is None:
