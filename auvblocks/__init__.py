@@ -9,8 +9,14 @@ Quick start::
 """
 
 from .diagram import closed_loop, diagram_blocks
-from .exceptions import (AuvblocksError, ParameterError, SignalError, SimulationError,
-                         SingularityError, TrimError)
+from .exceptions import (
+                         AuvblocksError,
+                         ParameterError,
+                         SignalError,
+                         SimulationError,
+                         SingularityError,
+                         TrimError,
+)
 from .faults import FaultSchedule
 from .metrics import PaperMetrics, paper_metrics
 from .params import Gains, Vehicle, paper_gains, paper_vehicle

@@ -9,6 +9,8 @@
                             +---------------------------- eta, nu (ideal sensors) -----------------------+
 """
 
+# ruff: noqa: E501  (the ASCII block diagram in the module docstring)
+
 from __future__ import annotations
 
 import warnings
@@ -17,8 +19,13 @@ import control as ct
 
 from ._checks import choice
 from .actuators import ACTUATOR_MODELS, actuator
-from .allocation import (SURFACE_AUTHORITY_OPTIONS, actuator_map, fault_tolerant_allocation,
-                         nominal_allocation, pseudo_inverse_allocation)
+from .allocation import (
+    SURFACE_AUTHORITY_OPTIONS,
+    actuator_map,
+    fault_tolerant_allocation,
+    nominal_allocation,
+    pseudo_inverse_allocation,
+)
 from .analysis_blocks import SurgeLoop, removed_actuator
 from .analysis_blocks import main_thruster as _main_thruster_block
 from .controllers import CONTROLLERS, model_based_pid, saturation_aware_pid
@@ -27,8 +34,22 @@ from .faults import FAULTS, FaultSchedule, fault_detector, fault_schedule
 from .params import Gains, Vehicle, paper_gains, paper_vehicle
 from .plant import fossen_plant
 from .reference import Trajectory, ramp_reference, reference_block
-from .signals import (ACTUATORS, COMMANDS, DELTA, DELTA_SIGNAL, ETA, ETA_D, ETA_D_DOT, HEALTH,
-                      MAIN_THRUST, NU, OUTPUTS, RATES, TAU, TAUC)
+from .signals import (
+    ACTUATORS,
+    COMMANDS,
+    DELTA,
+    DELTA_SIGNAL,
+    ETA,
+    ETA_D,
+    ETA_D_DOT,
+    HEALTH,
+    MAIN_THRUST,
+    NU,
+    OUTPUTS,
+    RATES,
+    TAU,
+    TAUC,
+)
 
 __all__ = ["ALLOCATIONS", "DIAGRAM_OUTPUTS", "LOOP_SIGNALS", "diagram_blocks", "closed_loop",
            "checked_interconnect", "default_allocation", "break_loop", "cut_input_name"]
@@ -55,6 +76,26 @@ def default_allocation(controller: str) -> str:
     return "nominal" if controller == "baseline" else "fault_tolerant"
 
 
+def resolve_options(controller: str, allocation: str | None, actuator_model: str,
+                    vehicle: Vehicle | None, gains: Gains | None,
+                    reference: Trajectory | None, faults: FaultSchedule | None):
+    """Check the closed loop's options and fill in the paper's defaults.
+
+    Returns (allocation, vehicle, gains, reference, faults). Shared by
+    :func:`diagram_blocks` and :func:`auvblocks.fused.fused_closed_loop`, so the
+    two build the same loop from the same arguments.
+    """
+    choice(controller, "controller", CONTROLLERS)
+    allocation = default_allocation(controller) if allocation is None else allocation
+    choice(allocation, "allocation", ALLOCATIONS)
+    choice(actuator_model, "actuator_model", ACTUATOR_MODELS)
+    vehicle = paper_vehicle() if vehicle is None else vehicle
+    gains = paper_gains() if gains is None else gains
+    reference = ramp_reference() if reference is None else reference
+    faults = FaultSchedule() if faults is None else faults
+    return allocation, vehicle, gains, reference, faults
+
+
 def diagram_blocks(*, controller: str = "baseline", allocation: str | None = None,
                    actuator_model: str = "filter_then_saturate", vehicle: Vehicle | None = None,
                    gains: Gains | None = None, reference: Trajectory | None = None,
@@ -67,14 +108,8 @@ def diagram_blocks(*, controller: str = "baseline", allocation: str | None = Non
     Parameters are as for :func:`closed_loop`. Use this to swap or re-wire a
     block and pass the list to :func:`checked_interconnect`.
     """
-    choice(controller, "controller", CONTROLLERS)
-    allocation = default_allocation(controller) if allocation is None else allocation
-    choice(allocation, "allocation", ALLOCATIONS)
-    choice(actuator_model, "actuator_model", ACTUATOR_MODELS)
-    vehicle = paper_vehicle() if vehicle is None else vehicle
-    gains = paper_gains() if gains is None else gains
-    reference = ramp_reference() if reference is None else reference
-    faults = FaultSchedule() if faults is None else faults
+    allocation, vehicle, gains, reference, faults = resolve_options(
+        controller, allocation, actuator_model, vehicle, gains, reference, faults)
     choice(surface_authority, "surface_authority", SURFACE_AUTHORITY_OPTIONS)
     if main_thruster is not None and not isinstance(main_thruster, SurgeLoop):
         raise ParameterError(f"main_thruster must be a SurgeLoop or None, got {main_thruster!r}")

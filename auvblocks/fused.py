@@ -31,16 +31,14 @@ from numpy.typing import NDArray
 
 from . import kernels as _k
 from ._checks import choice
-from .actuators import ACTUATOR_MODELS
 from .allocation import FAULT_STATES, allocation_matrix, pseudo_inverse_matrix
-from .controllers import CONTROLLERS
-from .diagram import ALLOCATIONS, DIAGRAM_OUTPUTS, default_allocation
+from .diagram import DIAGRAM_OUTPUTS, resolve_options
 from .exceptions import ParameterError, SingularityError
 from .faults import FaultSchedule, detect
 from .gnc import PITCH_SINGULARITY_TOL
-from .params import Gains, Vehicle, paper_gains, paper_vehicle
+from .params import Gains, Vehicle
 from .plant import CORIOLIS_OPTIONS, RESTORING_OPTIONS
-from .reference import Trajectory, ramp_reference
+from .reference import Trajectory
 from .signals import ACTUATORS, DELTA, DOF, ETA, NU
 
 __all__ = ["fused_closed_loop", "FusedLoop", "FUSED_STATES", "pack_parameters"]
@@ -361,16 +359,10 @@ coriolis, restoring, name
             raise ParameterError(
                 f"fused_closed_loop supports only {arg}={default!r}, got {value!r}; use "
                 f"auvblocks.closed_loop (the block diagram) for this option")
-    choice(controller, "controller", CONTROLLERS)
-    allocation = default_allocation(controller) if allocation is None else allocation
-    choice(allocation, "allocation", ALLOCATIONS)
-    choice(actuator_model, "actuator_model", ACTUATOR_MODELS)
+    allocation, vehicle, gains, reference, faults = resolve_options(
+        controller, allocation, actuator_model, vehicle, gains, reference, faults)
     choice(coriolis, "coriolis", CORIOLIS_OPTIONS)
     choice(restoring, "restoring", RESTORING_OPTIONS)
-    vehicle = paper_vehicle() if vehicle is None else vehicle
-    gains = paper_gains() if gains is None else gains
-    reference = ramp_reference() if reference is None else reference
-    faults = FaultSchedule() if faults is None else faults
     for value, arg, kind in ((vehicle, "vehicle", Vehicle), (gains, "gains", Gains),
                              (reference, "reference", Trajectory),
                              (faults, "faults", FaultSchedule)):

@@ -25,9 +25,17 @@ from .actuators import ACTUATOR_MODELS
 from .allocation import FAULT_STATES, SURFACE_AUTHORITY_OPTIONS, fault_state
 from .controllers import CONTROLLERS
 from .exceptions import ParameterError
-from .linear import (LOOPS, LoopMargins, analysis_diagram, available_loops,
-                     frequency_response, linearize, loop_margins, loop_transfers,
-                     operating_point)
+from .linear import (
+    LOOPS,
+    LoopMargins,
+    analysis_diagram,
+    available_loops,
+    frequency_response,
+    linearize,
+    loop_margins,
+    loop_transfers,
+    operating_point,
+)
 from .params import paper_vehicle
 from .plant import CORIOLIS_OPTIONS
 
@@ -272,7 +280,7 @@ class MarginReport:
                 + ("<h2>Describing-function look at the saturation</h2>"
                    + "".join(f"<p>{html.escape(x)}</p>" for x in self._df_lines())
                    if self.limit_cycles is not None else "") +
-                f"</body></html>")
+                "</body></html>")
 
     # ------------------------------------------------------------------ plots
     def plot(self, out_dir: str | Path, loops: Sequence[str] = ("tauc_Z", "tauc_M")
