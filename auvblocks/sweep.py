@@ -123,6 +123,13 @@ def _fault_value(v):
     return None if v is None or (isinstance(v, str) and v.lower() == "none") else v
 
 
+#: Output sampling of a campaign case [s] unless the case sets ``dt``. Campaign rows keep
+#: metrics, not trajectories; against the Scenario default of 0.05 s it changes the five
+#: paper scenarios' metrics by at most 0.03 deg and 0.003 s (below the printed 0.1) and
+#: cuts the cost of a baseline case by about a third (analysis/campaign_throughput.md).
+CAMPAIGN_DT = 0.2
+
+
 def build_scenario(case: Mapping[str, Any]) -> Scenario:
     """The :class:`~auvblocks.Scenario` a case describes.
 
@@ -130,7 +137,8 @@ def build_scenario(case: Mapping[str, Any]) -> Scenario:
     ----------
     case : mapping
         Parameter name -> value (see the module docstring). Unset fields keep the
-        Scenario defaults (Table 2 vehicle and gains, 300 s horizon).
+        Scenario defaults (Table 2 vehicle and gains, 300 s horizon), except the output
+        sampling ``dt``, which defaults to :data:`CAMPAIGN_DT`.
 
     Returns
     -------
@@ -182,6 +190,7 @@ def build_scenario(case: Mapping[str, Any]) -> Scenario:
         scen["solver"] = SolverOptions(**solver)
     if scen.get("fault") is None:
         scen.pop("fault_time", None)  # a fault time means nothing without a fault
+    scen.setdefault("dt", CAMPAIGN_DT)
     return Scenario(**scen)
 
 

@@ -192,3 +192,9 @@ def test_cli_writes_results_and_a_figure(tmp_path):
     df = pd.read_csv(tmp_path / "results.csv")
     assert list(df["fault_time"]) == [5.0, 10.0]
     assert (tmp_path / "results.parquet").exists() and (tmp_path / "summary.png").exists()
+
+
+def test_campaign_sampling_default_and_override():
+    """Campaign cases sample outputs every CAMPAIGN_DT unless the case says otherwise."""
+    assert sw.build_scenario({"controller": "baseline"}).dt == sw.CAMPAIGN_DT
+    assert sw.build_scenario({"controller": "baseline", "dt": 0.05}).dt == 0.05
