@@ -103,9 +103,7 @@ def main(argv: list[str] | None = None):
     df = sweep(cases(args.quick), progress=not args.no_progress)
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
-    save(df, out)
-    (out / "results.csv").rename(out / "fault_time_sweep.csv")
-    (out / "results.parquet").rename(out / "fault_time_sweep.parquet")
+    save(df, out, stem="fault_time_sweep")
     summary = advantage(df)
     (out / "fault_time_sweep.json").write_text(json.dumps(summary, indent=2))
     figure(df, out / "fault_time_sweep.png")

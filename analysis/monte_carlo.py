@@ -111,9 +111,7 @@ def main(argv: list[str] | None = None):
     df = sweep(cases(2 if args.quick else args.n, args.seed), progress=not args.no_progress)
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
-    save(df, out)
-    (out / "results.csv").rename(out / "monte_carlo.csv")
-    (out / "results.parquet").rename(out / "monte_carlo.parquet")
+    save(df, out, stem="monte_carlo")
     summary = summarise(df)
     (out / "monte_carlo.json").write_text(json.dumps(summary, indent=2))
     figure(df, out / "monte_carlo.png")

@@ -11,7 +11,7 @@ Parameter names (see :func:`parameter_names`):
   None for no fault), ``fault_time``, ``duration``, ``actuator_model``,
   ``allocation``, ``coriolis``, ``restoring``, ``dt``;
 - a solver option: ``solver.method``, ``solver.rtol``, ``solver.atol``,
-  ``solver.max_step``, ``solver.limit_events``;
+  ``solver.max_step``;
 - a vehicle or gain field, set to a value: ``vehicle.F_lim``, ``gains.k_f``, ...;
 - a numeric vehicle or gain field, multiplied by a factor: ``vehicle.M.scale``,
   ``gains.Kp.scale``, ... (this is what :func:`monte_carlo` draws);
@@ -554,11 +554,11 @@ def dask_executor(address: str, timeout: float = 10.0):
 # -------------------------------------------------------------------------- output
 
 
-def save(df, out: str | os.PathLike) -> dict[str, Path]:
-    """Write ``out/results.csv`` and ``out/results.parquet``; return their paths."""
+def save(df, out: str | os.PathLike, stem: str = "results") -> dict[str, Path]:
+    """Write ``out/<stem>.csv`` and ``out/<stem>.parquet``; return their paths."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    paths = {"csv": out / "results.csv", "parquet": out / "results.parquet"}
+    paths = {"csv": out / f"{stem}.csv", "parquet": out / f"{stem}.parquet"}
     df.to_csv(paths["csv"])
     df.to_parquet(paths["parquet"])
     return paths
