@@ -1,6 +1,6 @@
-"""Campaign throughput and worker memory of ``auvblocks.sweep`` on this machine.
+"""Campaign throughput and worker memory of ``auvblocks.campaign.sweep`` on this machine.
 
-Runs paper-length (300 s) fault scenarios through :func:`auvblocks.sweep.sweep`
+Runs paper-length (300 s) fault scenarios through :func:`auvblocks.campaign.sweep.sweep`
 on local processes and on a ``distributed.LocalCluster`` with one and with two
 workers, and prints scenarios per minute, the 2-worker / 1-worker Dask ratio and
 the peak RSS each worker reached. Not a test: numbers depend on the machine.
@@ -16,7 +16,7 @@ import json
 import time
 from pathlib import Path
 
-from auvblocks.sweep import monte_carlo, sweep
+from auvblocks.campaign.sweep import monte_carlo, sweep
 
 OUT = Path(__file__).parent / "out"
 
@@ -51,7 +51,7 @@ def _dask(cases, n_workers: int) -> dict:
 
     with LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
                       dashboard_address=None) as cluster, Client(cluster) as client:
-        client.run(lambda: __import__("auvblocks.sweep"))  # warm the imports
+        client.run(lambda: __import__("auvblocks.campaign.sweep"))  # warm the imports
         return _timed(cases, client.get_executor())
 
 

@@ -27,12 +27,12 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from auvblocks import Scenario, SolverOptions, paper_gains, paper_metrics, simulate  # noqa: E402
-from auvblocks.controllers import saturation_sum  # noqa: E402
-from auvblocks.metrics import signal  # noqa: E402
-from auvblocks.params import paper_vehicle  # noqa: E402
-from auvblocks.reference import ramp_reference  # noqa: E402
-from auvblocks.reproduce import PAPER_TABLES  # noqa: E402
-from auvblocks.simulate import default_solver  # noqa: E402
+from auvblocks.blocks.controllers import saturation_sum  # noqa: E402
+from auvblocks.sim.metrics import signal  # noqa: E402
+from auvblocks.model.params import paper_vehicle  # noqa: E402
+from auvblocks.blocks.reference import ramp_reference  # noqa: E402
+from auvblocks.report.reproduce import PAPER_TABLES  # noqa: E402
+from auvblocks.sim.simulate import default_solver  # noqa: E402
 
 FAULTS = {"aft": 50.0, "surface": 25.0}
 

@@ -29,8 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
-from auvblocks.metrics import paper_metrics
-from auvblocks.simulate import Scenario, SolverOptions, paper_scenarios, simulate
+from auvblocks.sim.metrics import paper_metrics
+from auvblocks.sim.simulate import Scenario, SolverOptions, paper_scenarios, simulate
 
 OUT = Path(__file__).resolve().parent / "out"
 METHODS = ("RK45", "Radau", "BDF", "LSODA")

@@ -8,7 +8,7 @@ Quick start::
     print(paper_metrics(resp))
 """
 
-from .diagram import closed_loop, diagram_blocks
+from .sim.diagram import closed_loop, diagram_blocks
 from .exceptions import (
                          AuvblocksError,
                          ParameterError,
@@ -17,11 +17,11 @@ from .exceptions import (
                          SingularityError,
                          TrimError,
 )
-from .faults import FaultSchedule
-from .metrics import PaperMetrics, paper_metrics
-from .params import Gains, Vehicle, paper_gains, paper_vehicle
-from .reference import ramp_reference, smooth_reference
-from .simulate import Scenario, SolverOptions, paper_scenarios, simulate
+from .blocks.faults import FaultSchedule
+from .sim.metrics import PaperMetrics, paper_metrics
+from .model.params import Gains, Vehicle, paper_gains, paper_vehicle
+from .blocks.reference import ramp_reference, smooth_reference
+from .sim.simulate import Scenario, SolverOptions, paper_scenarios, simulate
 
 __version__ = "0.1.0"
 

@@ -14,7 +14,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from auvblocks.actuators import (
+from auvblocks.blocks.actuators import (
     ACTUATOR_MODELS,
     actuator,
     actuator_blocks,
@@ -25,7 +25,7 @@ from auvblocks.actuators import (
     thruster,
 )
 from auvblocks.exceptions import ParameterError
-from auvblocks.params import paper_vehicle
+from auvblocks.model.params import paper_vehicle
 
 V = paper_vehicle()
 # which -> (limit, analytic poles of 1/(1 + a1 s + a2 s^2), names)

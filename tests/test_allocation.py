@@ -16,7 +16,7 @@ import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
 
-from auvblocks.allocation import (
+from auvblocks.blocks.allocation import (
     FAULT_STATES,
     actuator_forces,
     actuator_map,
@@ -29,8 +29,8 @@ from auvblocks.allocation import (
     pseudo_inverse_matrix,
 )
 from auvblocks.exceptions import ParameterError
-from auvblocks.params import paper_vehicle
-from auvblocks.signals import COMMANDS, OUTPUTS, TAU
+from auvblocks.model.params import paper_vehicle
+from auvblocks.model.signals import COMMANDS, OUTPUTS, TAU
 
 V = paper_vehicle()
 L_f, L_a = V.L_f, V.L_a

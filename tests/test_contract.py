@@ -1,10 +1,10 @@
 """The block contract (STYLE.md, Blocks 1 and 3): every factory returns a
 ``ct.NonlinearIOSystem`` whose inputs, outputs and states are all named, with names
-from :mod:`auvblocks.signals` or documented.
+from :mod:`auvblocks.model.signals` or documented.
 
-"Documented" means: inputs and outputs are in :mod:`auvblocks.signals` (or are a cut
-``<signal>_in`` of :func:`auvblocks.diagram.break_loop`); a state not in
-:mod:`auvblocks.signals` appears as a word in its module's docstrings (module, or any
+"Documented" means: inputs and outputs are in :mod:`auvblocks.model.signals` (or are a cut
+``<signal>_in`` of :func:`auvblocks.sim.diagram.break_loop`); a state not in
+:mod:`auvblocks.model.signals` appears as a word in its module's docstrings (module, or any
 public function), or its per-DOF family is written ``<stem>_X .. <stem>_N`` there; the
 states of a diagram are ``<block>_<state>`` of its blocks."""
 
@@ -14,10 +14,16 @@ import re
 import control as ct
 import pytest
 
-from auvblocks import actuators, allocation, controllers, diagram, faults, plant, reference
-from auvblocks import signals as sig
-from auvblocks.faults import FaultSchedule
-from auvblocks.params import paper_gains, paper_vehicle
+from auvblocks.blocks import actuators
+from auvblocks.blocks import allocation
+from auvblocks.blocks import controllers
+from auvblocks.sim import diagram
+from auvblocks.blocks import faults
+from auvblocks.blocks import plant
+from auvblocks.blocks import reference
+from auvblocks.model import signals as sig
+from auvblocks.blocks.faults import FaultSchedule
+from auvblocks.model.params import paper_gains, paper_vehicle
 
 V, G = paper_vehicle(), paper_gains()
 
@@ -78,7 +84,7 @@ def _check(sys, factory, *, check_states=True):
     assert all(isinstance(n, str) and n for n in labels)
     assert not [n for n in labels if DEFAULT_NAME.match(n)], "default signal names"
     io = set(sys.input_labels) | set(sys.output_labels)
-    assert io <= SIGNALS | CUT_INPUTS, f"not in auvblocks.signals: {io - SIGNALS - CUT_INPUTS}"
+    assert io <= SIGNALS | CUT_INPUTS, f"not in auvblocks.model.signals: {io - SIGNALS - CUT_INPUTS}"
     if check_states:
         doc = _module_doc(inspect.getmodule(factory))
         undocumented = [n for n in sys.state_labels

@@ -13,8 +13,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from auvblocks import gnc
-from auvblocks.controllers import (
+from auvblocks.model import gnc
+from auvblocks.blocks.controllers import (
     model_based_pid,
     pid_law,
     saturation_aware_law,
@@ -23,8 +23,8 @@ from auvblocks.controllers import (
     saturation_sum,
 )
 from auvblocks.exceptions import ParameterError
-from auvblocks.params import paper_gains, paper_vehicle
-from auvblocks.signals import OUTPUTS, RATES, TAUC
+from auvblocks.model.params import paper_gains, paper_vehicle
+from auvblocks.model.signals import OUTPUTS, RATES, TAUC
 
 V = paper_vehicle()
 G = paper_gains()

@@ -12,10 +12,10 @@ import control as ct
 import numpy as np
 import pytest
 
-from auvblocks.actuators import ACTUATOR_MODELS
-from auvblocks.allocation import actuator_forces, allocation_matrix, pseudo_inverse_matrix
-from auvblocks.controllers import pid_law, saturation_aware_law
-from auvblocks.diagram import (
+from auvblocks.blocks.actuators import ACTUATOR_MODELS
+from auvblocks.blocks.allocation import actuator_forces, allocation_matrix, pseudo_inverse_matrix
+from auvblocks.blocks.controllers import pid_law, saturation_aware_law
+from auvblocks.sim.diagram import (
     ALLOCATIONS,
     DIAGRAM_OUTPUTS,
     checked_interconnect,
@@ -24,10 +24,10 @@ from auvblocks.diagram import (
     diagram_blocks,
 )
 from auvblocks.exceptions import ParameterError, SignalError
-from auvblocks.faults import FaultSchedule
-from auvblocks.params import paper_gains, paper_vehicle
-from auvblocks.reference import ramp_reference, smooth_reference
-from auvblocks.signals import DELTA, ETA, NU, RATES
+from auvblocks.blocks.faults import FaultSchedule
+from auvblocks.model.params import paper_gains, paper_vehicle
+from auvblocks.blocks.reference import ramp_reference, smooth_reference
+from auvblocks.model.signals import DELTA, ETA, NU, RATES
 
 V, G = paper_vehicle(), paper_gains()
 CONFIGS = [(c, a, m) for c in ("baseline", "proposed") for a in ALLOCATIONS

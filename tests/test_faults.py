@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from auvblocks.exceptions import ParameterError
-from auvblocks.faults import FaultSchedule, detect, fault_detector, fault_schedule
-from auvblocks.signals import HEALTH
+from auvblocks.blocks.faults import FaultSchedule, detect, fault_detector, fault_schedule
+from auvblocks.model.signals import HEALTH
 
 HEALTHY = [1.0, 1.0, 1.0]
 

@@ -23,11 +23,11 @@ import control as ct
 import numpy as np
 import pytest
 
-from auvblocks.diagram import DIAGRAM_OUTPUTS, closed_loop
+from auvblocks.sim.diagram import DIAGRAM_OUTPUTS, closed_loop
 from auvblocks.exceptions import ParameterError, SingularityError
-from auvblocks.faults import FaultSchedule
-from auvblocks.fused import FUSED_STATES, FusedLoop, fused_closed_loop
-from auvblocks.simulate import Scenario, paper_scenarios, simulate
+from auvblocks.blocks.faults import FaultSchedule
+from auvblocks.sim.compiled import FUSED_STATES, FusedLoop, fused_closed_loop
+from auvblocks.sim.simulate import Scenario, paper_scenarios, simulate
 
 CONFIGS = [
     dict(controller="baseline"),

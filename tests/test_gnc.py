@@ -1,4 +1,4 @@
-"""Fossen's kinematics and rigid-body helpers (auvblocks.gnc) against closed forms."""
+"""Fossen's kinematics and rigid-body helpers (auvblocks.model.gnc) against closed forms."""
 
 # ruff: noqa: N802, N803, N806  (Fossen's matrix names)
 
@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from auvblocks import gnc
+from auvblocks.model import gnc
 from auvblocks.exceptions import SingularityError
 
 EPS = np.finfo(float).eps

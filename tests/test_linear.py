@@ -1,4 +1,4 @@
-"""Tests of auvblocks.linear: trim, linearisation, loop transfers and margins."""
+"""Tests of auvblocks.linear.analysis: trim, linearisation, loop transfers and margins."""
 
 # ruff: noqa: N802, N803, N806
 
@@ -8,12 +8,12 @@ import control as ct
 import numpy as np
 import pytest
 
-from auvblocks import linear as lin
-from auvblocks.actuators import ACTUATOR_MODELS, actuator
-from auvblocks.analysis_blocks import HoldReference, SurgeLoop, surge_feedforward
-from auvblocks.diagram import DIAGRAM_OUTPUTS, LOOP_SIGNALS, break_loop, closed_loop
+from auvblocks.linear import analysis as lin
+from auvblocks.blocks.actuators import ACTUATOR_MODELS, actuator
+from auvblocks.blocks.main_thruster import HoldReference, SurgeLoop, surge_feedforward
+from auvblocks.sim.diagram import DIAGRAM_OUTPUTS, LOOP_SIGNALS, break_loop, closed_loop
 from auvblocks.exceptions import ParameterError, SignalError, TrimError
-from auvblocks.params import paper_gains, paper_vehicle
+from auvblocks.model.params import paper_gains, paper_vehicle
 
 W_CHECK = np.logspace(-3, 1.5, 25)
 

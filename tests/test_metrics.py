@@ -1,10 +1,10 @@
-"""Tests of auvblocks.metrics against hand-computed values."""
+"""Tests of auvblocks.sim.metrics against hand-computed values."""
 
 import numpy as np
 import pytest
 
 from auvblocks.exceptions import ParameterError
-from auvblocks.metrics import paper_metrics, peak_abs, rms, settling_time
+from auvblocks.sim.metrics import paper_metrics, peak_abs, rms, settling_time
 
 
 class _Resp:

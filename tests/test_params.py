@@ -1,4 +1,4 @@
-"""Parameter sets (auvblocks.params): Table 2 exactly, validation, immutability."""
+"""Parameter sets (auvblocks.model.params): Table 2 exactly, validation, immutability."""
 
 # ruff: noqa: N802, N806
 
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from auvblocks.exceptions import ParameterError
-from auvblocks.params import PAPER_M, Gains, Vehicle, paper_gains, paper_vehicle
+from auvblocks.model.params import PAPER_M, Gains, Vehicle, paper_gains, paper_vehicle
 
 # Table 2 of Macatangay et al. (2023), as restated in spec/EQUATIONS.md, typed in here
 # independently of the library's constants.

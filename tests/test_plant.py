@@ -13,11 +13,11 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from auvblocks import gnc
+from auvblocks.model import gnc
 from auvblocks.exceptions import ParameterError
-from auvblocks.params import paper_vehicle
-from auvblocks.plant import fossen_plant, fossen_rhs
-from auvblocks.signals import DELTA, ETA, NU, TAU
+from auvblocks.model.params import paper_vehicle
+from auvblocks.blocks.plant import fossen_plant, fossen_rhs
+from auvblocks.model.signals import DELTA, ETA, NU, TAU
 
 V = paper_vehicle()
 M_inv = np.linalg.inv(V.M)

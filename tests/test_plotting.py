@@ -10,8 +10,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from auvblocks.plotting import FIGURES, paper_figures, plot_actuators, plot_errors  # noqa: E402
-from auvblocks.simulate import paper_scenarios, simulate  # noqa: E402
+from auvblocks.report.plotting import FIGURES, paper_figures, plot_actuators, plot_errors  # noqa: E402
+from auvblocks.sim.simulate import paper_scenarios, simulate  # noqa: E402
 
 
 @pytest.fixture(scope="module")

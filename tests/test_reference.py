@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from auvblocks.exceptions import ParameterError
-from auvblocks.reference import (
+from auvblocks.blocks.reference import (
     MinimumJerkReference,
     RampReference,
     Trajectory,
@@ -20,7 +20,7 @@ from auvblocks.reference import (
     reference_block,
     smooth_reference,
 )
-from auvblocks.signals import ETA_D, ETA_D_DDOT, ETA_D_DOT
+from auvblocks.model.signals import ETA_D, ETA_D_DDOT, ETA_D_DOT
 
 RAMP = ramp_reference()            # 50 m in 5 s, 0.01 s pulses
 NO_CORNERS = ramp_reference(corner="none")

@@ -1,4 +1,4 @@
-"""Tests of auvblocks.report: the margin matrix, its renderings and the CLI."""
+"""Tests of auvblocks.report.margins: the margin matrix, its renderings and the CLI."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import pytest
 
 from auvblocks import cli
 from auvblocks.exceptions import ParameterError, TrimError
-from auvblocks.report import JSON_KEYS, LIMITATIONS, margin_report
+from auvblocks.report.margins import JSON_KEYS, LIMITATIONS, margin_report
 
 
 @pytest.fixture(scope="module")

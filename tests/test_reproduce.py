@@ -13,8 +13,8 @@ import json
 import numpy as np
 import pytest
 
-from auvblocks.metrics import signal
-from auvblocks.reproduce import PAPER_TABLES, format_tables, reproduce, run_scenarios
+from auvblocks.sim.metrics import signal
+from auvblocks.report.reproduce import PAPER_TABLES, format_tables, reproduce, run_scenarios
 
 # independent implementation, filter-then-saturate (EQUATIONS.md); None = never settles
 INDEPENDENT = {

@@ -11,9 +11,9 @@ import pytest
 pd = pytest.importorskip("pandas")
 pytest.importorskip("tqdm")
 
-from auvblocks import sweep as sw  # noqa: E402
+from auvblocks.campaign import sweep as sw  # noqa: E402
 from auvblocks.exceptions import ParameterError  # noqa: E402
-from auvblocks.params import paper_gains, paper_vehicle  # noqa: E402
+from auvblocks.model.params import paper_gains, paper_vehicle  # noqa: E402
 
 #: Short horizons keep the runs fast; the campaign code does not care about length.
 SHORT = dict(duration=20.0, fault_time=8.0)
@@ -124,7 +124,7 @@ def test_bad_input_is_refused_before_any_work(call, match):
 
 
 def test_cli_refuses_bad_input_with_a_message(tmp_path, capsys):
-    from auvblocks.cli import main
+    from auvblocks.cli.main import main
 
     rc = main(["sweep", "--fault-time", "10:150", "--out", str(tmp_path)])
     assert rc == 2
@@ -182,7 +182,7 @@ def test_local_processes_and_dask_give_the_same_dataframe(tmp_path):
 
 
 def test_cli_writes_results_and_a_figure(tmp_path):
-    from auvblocks.cli import build_parser
+    from auvblocks.cli.main import build_parser
 
     args = build_parser().parse_args(
         ["sweep", "--fault", "aft", "--fault-time", "5:10:5", "--controller", "baseline",

@@ -3,7 +3,7 @@
 Nothing but scipy's solver and a single numba call per evaluation: the paper's
 ramp reference and the fault's health/delta are computed inside the compiled
 function, which then calls the same wired kernel that the fused system uses
-(``auvblocks.fused._loop_eval``, itself built on ``auvblocks.kernels``). The
+(``auvblocks.sim.compiled._loop_eval``, itself built on ``auvblocks.model.kernels``). The
 floor only supports what the five paper scenarios need (the ramp reference
 with corner pulses, no disturbance).
 """
@@ -15,15 +15,15 @@ import time
 import numpy as np
 import scipy.integrate
 
-from auvblocks import kernels
-from auvblocks.fused import _loop_eval, _loop_outputs
-from auvblocks.reference import RampReference
-from auvblocks.simulate import Scenario, _segment_grid, event_times
+from auvblocks.model import kernels
+from auvblocks.sim.compiled import _loop_eval, _loop_outputs
+from auvblocks.blocks.reference import RampReference
+from auvblocks.sim.simulate import Scenario, _segment_grid, event_times
 
 
 @kernels.jit
 def _ramp(t, depth, ramp_time, pulse_width, pulse):
-    """The ramp of :class:`auvblocks.reference.RampReference`, compiled."""
+    """The ramp of :class:`auvblocks.blocks.reference.RampReference`, compiled."""
     ref = np.zeros(18)
     rate = depth / ramp_time
     if t < 0.0:

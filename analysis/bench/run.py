@@ -5,7 +5,7 @@ solver and tolerances, piecewise at the same event times:
 
 (a) ``diagram``: the ten-block ``ct.interconnect`` through ``ct.input_output_response``,
     one call per segment;
-(b) ``default``: ``auvblocks.simulate(scenario)`` (the fused system);
+(b) ``default``: ``auvblocks.sim.simulate(scenario)`` (the fused system);
 (c) ``floor``: the library's kernels as one compiled right-hand side with the reference
     and faults inside it, driven by the same scipy solver (``floor.py``).
 
@@ -33,7 +33,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from floor import simulate_floor  # noqa: E402
 
-from auvblocks.simulate import (Scenario, _segment_grid, event_times,  # noqa: E402
+from auvblocks.sim.simulate import (Scenario, _segment_grid, event_times,  # noqa: E402
                                 paper_scenarios, simulate)
 
 

@@ -7,8 +7,8 @@ from dataclasses import dataclass
 import control as ct
 import numpy as np
 
-from ._checks import choice, real
-from .signals import DELTA_SIGNAL, HEALTH
+from .._checks import choice, real
+from ..model.signals import DELTA_SIGNAL, HEALTH
 
 __all__ = ["FAULTS", "FaultSchedule", "fault_schedule", "fault_detector", "detect"]
 

@@ -17,9 +17,9 @@ from __future__ import annotations
 import control as ct
 import numpy as np
 
-from . import kernels as _k
-from ._checks import choice
-from .params import Vehicle
+from ..model import kernels as _k
+from .._checks import choice
+from ..model.params import Vehicle
 
 __all__ = ["ACTUATOR_MODELS", "saturate", "actuator_rhs", "actuator_output", "actuator",
            "thruster", "control_surface", "actuator_blocks"]

@@ -8,11 +8,11 @@ import control as ct
 import numpy as np
 from numpy.typing import NDArray
 
-from . import gnc
-from . import kernels as _k
-from ._checks import choice
-from .params import Vehicle
-from .signals import DELTA, ETA, NU, TAU
+from ..model import gnc
+from ..model import kernels as _k
+from .._checks import choice
+from ..model.params import Vehicle
+from ..model.signals import DELTA, ETA, NU, TAU
 
 __all__ = ["CORIOLIS_OPTIONS", "RESTORING_OPTIONS", "coriolis_matrix", "restoring_forces",
            "fossen_rhs", "fossen_plant"]

@@ -29,17 +29,17 @@ import control as ct
 import numpy as np
 from numpy.typing import NDArray
 
-from . import kernels as _k
-from ._checks import choice
-from .allocation import FAULT_STATES, allocation_matrix, pseudo_inverse_matrix
-from .diagram import DIAGRAM_OUTPUTS, resolve_options
-from .exceptions import ParameterError, SingularityError
-from .faults import FaultSchedule, detect
-from .gnc import PITCH_SINGULARITY_TOL
-from .params import Gains, Vehicle
-from .plant import CORIOLIS_OPTIONS, RESTORING_OPTIONS
-from .reference import Trajectory
-from .signals import ACTUATORS, DELTA, DOF, ETA, NU
+from ..model import kernels as _k
+from .._checks import choice
+from ..blocks.allocation import FAULT_STATES, allocation_matrix, pseudo_inverse_matrix
+from ..sim.diagram import DIAGRAM_OUTPUTS, resolve_options
+from ..exceptions import ParameterError, SingularityError
+from ..blocks.faults import FaultSchedule, detect
+from ..model.gnc import PITCH_SINGULARITY_TOL
+from ..model.params import Gains, Vehicle
+from ..blocks.plant import CORIOLIS_OPTIONS, RESTORING_OPTIONS
+from ..blocks.reference import Trajectory
+from ..model.signals import ACTUATORS, DELTA, DOF, ETA, NU
 
 __all__ = ["fused_closed_loop", "FusedLoop", "FUSED_STATES", "pack_parameters"]
 

@@ -8,13 +8,13 @@ import control as ct
 import numpy as np
 from numpy.typing import NDArray
 
-from . import gnc
-from . import kernels as _k
-from ._checks import choice
-from .exceptions import ParameterError
-from .params import Gains, Vehicle
-from .plant import CORIOLIS_OPTIONS
-from .signals import DOF, ETA, ETA_D, ETA_D_DDOT, ETA_D_DOT, NU, OUTPUTS, RATES, TAUC
+from ..model import gnc
+from ..model import kernels as _k
+from .._checks import choice
+from ..exceptions import ParameterError
+from ..model.params import Gains, Vehicle
+from ..blocks.plant import CORIOLIS_OPTIONS
+from ..model.signals import DOF, ETA, ETA_D, ETA_D_DDOT, ETA_D_DOT, NU, OUTPUTS, RATES, TAUC
 
 __all__ = ["pid_law", "saturation_sum", "saturation_compensation", "saturation_aware_law",
            "model_based_pid", "saturation_aware_pid", "CONTROLLERS"]

@@ -48,13 +48,13 @@ import control as ct
 import numpy as np
 from numpy.typing import NDArray
 
-from ._checks import choice, real
-from .allocation import FAULT_STATES, fault_state
-from .analysis_blocks import HoldReference, SurgeLoop
-from .diagram import LOOP_SIGNALS, break_loop, closed_loop, cut_input_name
-from .exceptions import ParameterError, SignalError, TrimError
-from .faults import FaultSchedule
-from .params import Gains, Vehicle, paper_gains, paper_vehicle
+from .._checks import choice, real
+from ..blocks.allocation import FAULT_STATES, fault_state
+from ..blocks.main_thruster import HoldReference, SurgeLoop
+from ..sim.diagram import LOOP_SIGNALS, break_loop, closed_loop, cut_input_name
+from ..exceptions import ParameterError, SignalError, TrimError
+from ..blocks.faults import FaultSchedule
+from ..model.params import Gains, Vehicle, paper_gains, paper_vehicle
 
 __all__ = ["KINDS", "FAULT_NAMES", "LOOPS", "MIMO_LOOP", "analysis_diagram", "OperatingPoint",
            "operating_point", "linearize", "Pole", "pole_table", "pole_table_markdown",

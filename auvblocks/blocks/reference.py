@@ -13,8 +13,8 @@ from dataclasses import dataclass
 import control as ct
 import numpy as np
 
-from ._checks import choice, real
-from .signals import ETA_D, ETA_D_DDOT, ETA_D_DOT
+from .._checks import choice, real
+from ..model.signals import ETA_D, ETA_D_DDOT, ETA_D_DOT
 
 __all__ = ["Trajectory", "RampReference", "MinimumJerkReference", "ramp_reference",
            "smooth_reference", "reference_block", "CORNER_OPTIONS"]

@@ -44,10 +44,10 @@ from typing import Any
 
 import numpy as np
 
-from .exceptions import AuvblocksError, MissingExtraError, ParameterError
-from .metrics import PaperMetrics, paper_metrics
-from .params import Gains, Vehicle, paper_gains, paper_vehicle
-from .simulate import Scenario, SolverOptions, simulate
+from ..exceptions import AuvblocksError, MissingExtraError, ParameterError
+from ..sim.metrics import PaperMetrics, paper_metrics
+from ..model.params import Gains, Vehicle, paper_gains, paper_vehicle
+from ..sim.simulate import Scenario, SolverOptions, simulate
 
 __all__ = ["CampaignError", "DEFAULT_UNCERTAIN", "METRIC_COLUMNS", "build_scenario",
            "dask_executor", "grid", "monte_carlo", "parameter_names", "parse_range",

@@ -20,12 +20,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ._checks import choice, real
-from .actuators import ACTUATOR_MODELS
-from .allocation import FAULT_STATES, SURFACE_AUTHORITY_OPTIONS, fault_state
-from .controllers import CONTROLLERS
-from .exceptions import ParameterError
-from .linear import (
+from .._checks import choice, real
+from ..blocks.actuators import ACTUATOR_MODELS
+from ..blocks.allocation import FAULT_STATES, SURFACE_AUTHORITY_OPTIONS, fault_state
+from ..blocks.controllers import CONTROLLERS
+from ..exceptions import ParameterError
+from ..linear.analysis import (
     LOOPS,
     LoopMargins,
     analysis_diagram,
@@ -36,8 +36,8 @@ from .linear import (
     loop_transfers,
     operating_point,
 )
-from .params import paper_vehicle
-from .plant import CORIOLIS_OPTIONS
+from ..model.params import paper_vehicle
+from ..blocks.plant import CORIOLIS_OPTIONS
 
 __all__ = ["JSON_KEYS", "MarginRow", "MarginReport", "margin_report", "add_arguments", "run",
            "LIMITATIONS"]

@@ -20,10 +20,10 @@ from dataclasses import dataclass
 import control as ct
 import numpy as np
 
-from ._checks import choice, real
-from .params import Vehicle
-from .reference import Trajectory
-from .signals import MAIN_THRUST
+from .._checks import choice, real
+from ..model.params import Vehicle
+from ..blocks.reference import Trajectory
+from ..model.signals import MAIN_THRUST
 
 __all__ = ["SurgeLoop", "surge_feedforward", "surge_force", "main_thruster",
            "removed_actuator", "HoldReference"]

@@ -7,7 +7,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .exceptions import ParameterError
+from ..exceptions import ParameterError
 
 __all__ = ["DEPTH_BAND_M", "PITCH_BAND_DEG", "PaperMetrics", "settling_time", "rms",
            "peak_abs", "paper_metrics", "signal"]

@@ -10,11 +10,11 @@ import control as ct
 import numpy as np
 from numpy.typing import NDArray
 
-from . import kernels as _k
-from ._checks import choice
-from .exceptions import ParameterError
-from .params import Vehicle
-from .signals import COMMANDS, DELTA_SIGNAL, MAIN_THRUST, OUTPUTS, TAU
+from ..model import kernels as _k
+from .._checks import choice
+from ..exceptions import ParameterError
+from ..model.params import Vehicle
+from ..model.signals import COMMANDS, DELTA_SIGNAL, MAIN_THRUST, OUTPUTS, TAU
 
 __all__ = ["FAULT_STATES", "SURFACE_AUTHORITY_OPTIONS", "surface_authority_gain",
            "actuator_forces", "configuration_matrix", "allocation_matrix",

@@ -5,7 +5,7 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .metrics import DEPTH_BAND_M, PITCH_BAND_DEG, signal
+from ..sim.metrics import DEPTH_BAND_M, PITCH_BAND_DEG, signal
 
 __all__ = ["plot_errors", "plot_actuators", "paper_figures", "FIGURES"]
 

@@ -17,24 +17,24 @@ import warnings
 
 import control as ct
 
-from ._checks import choice
-from .actuators import ACTUATOR_MODELS, actuator
-from .allocation import (
+from .._checks import choice
+from ..blocks.actuators import ACTUATOR_MODELS, actuator
+from ..blocks.allocation import (
     SURFACE_AUTHORITY_OPTIONS,
     actuator_map,
     fault_tolerant_allocation,
     nominal_allocation,
     pseudo_inverse_allocation,
 )
-from .analysis_blocks import SurgeLoop, removed_actuator
-from .analysis_blocks import main_thruster as _main_thruster_block
-from .controllers import CONTROLLERS, model_based_pid, saturation_aware_pid
-from .exceptions import ParameterError, SignalError
-from .faults import FAULTS, FaultSchedule, fault_detector, fault_schedule
-from .params import Gains, Vehicle, paper_gains, paper_vehicle
-from .plant import fossen_plant
-from .reference import Trajectory, ramp_reference, reference_block
-from .signals import (
+from ..blocks.main_thruster import SurgeLoop, removed_actuator
+from ..blocks.main_thruster import main_thruster as _main_thruster_block
+from ..blocks.controllers import CONTROLLERS, model_based_pid, saturation_aware_pid
+from ..exceptions import ParameterError, SignalError
+from ..blocks.faults import FAULTS, FaultSchedule, fault_detector, fault_schedule
+from ..model.params import Gains, Vehicle, paper_gains, paper_vehicle
+from ..blocks.plant import fossen_plant
+from ..blocks.reference import Trajectory, ramp_reference, reference_block
+from ..model.signals import (
     ACTUATORS,
     COMMANDS,
     DELTA,

@@ -13,8 +13,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import kernels as _k
-from .exceptions import ParameterError, SingularityError
+from ..model import kernels as _k
+from ..exceptions import ParameterError, SingularityError
 
 __all__ = [
     "Smtrx", "Rzyx", "Tzyx", "Tzyx_inv", "J", "J_inv", "J_dot", "J_inv_dot",

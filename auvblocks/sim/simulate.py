@@ -23,16 +23,16 @@ import control as ct
 import numpy as np
 import scipy.integrate
 
-from ._checks import choice, real
-from .actuators import ACTUATOR_MODELS
-from .controllers import CONTROLLERS
-from .diagram import ALLOCATIONS, closed_loop
-from .exceptions import AuvblocksError, ParameterError, SimulationError
-from .faults import FAULTS, FaultSchedule
-from .fused import FusedLoop, fused_closed_loop
-from .params import Gains, Vehicle, paper_gains, paper_vehicle
-from .plant import CORIOLIS_OPTIONS, RESTORING_OPTIONS
-from .reference import Trajectory, ramp_reference
+from .._checks import choice, real
+from ..blocks.actuators import ACTUATOR_MODELS
+from ..blocks.controllers import CONTROLLERS
+from ..sim.diagram import ALLOCATIONS, closed_loop
+from ..exceptions import AuvblocksError, ParameterError, SimulationError
+from ..blocks.faults import FAULTS, FaultSchedule
+from ..sim.compiled import FusedLoop, fused_closed_loop
+from ..model.params import Gains, Vehicle, paper_gains, paper_vehicle
+from ..blocks.plant import CORIOLIS_OPTIONS, RESTORING_OPTIONS
+from ..blocks.reference import Trajectory, ramp_reference
 
 __all__ = ["Scenario", "SolverOptions", "simulate", "paper_scenarios", "SOLVERS", "PATHS",
            "event_times", "default_solver"]

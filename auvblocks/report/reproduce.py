@@ -13,9 +13,9 @@ import json
 import time
 from pathlib import Path
 
-from .actuators import ACTUATOR_MODELS
-from .metrics import paper_metrics
-from .simulate import paper_scenarios, simulate
+from ..blocks.actuators import ACTUATOR_MODELS
+from ..sim.metrics import paper_metrics
+from ..sim.simulate import paper_scenarios, simulate
 
 __all__ = ["PAPER_TABLES", "METRIC_LABELS", "run_scenarios", "format_tables", "reproduce",
            "add_arguments", "run", "REPORT"]
@@ -133,7 +133,7 @@ def reproduce(out: str | Path | None = "out", *, readings=ACTUATOR_MODELS, figur
         if figures and outdir is not None:
             import matplotlib.pyplot as plt
 
-            from .plotting import paper_figures
+            from ..report.plotting import paper_figures
 
             suffix = "" if k == 0 else f"_{reading}"
             for key, fig in paper_figures(responses, suffix=f" [{reading}]").items():

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from .exceptions import ParameterError
+from ..exceptions import ParameterError
 
 __all__ = ["Vehicle", "Gains", "paper_vehicle", "paper_gains", "PAPER_M"]
 

@@ -1,0 +1,1 @@
+"""The campaign layer: cases, execution on any Executor, results on disk."""

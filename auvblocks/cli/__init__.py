@@ -1,0 +1,5 @@
+"""The ``auvblocks`` command."""
+
+from .main import main
+
+__all__ = ["main"]

@@ -1,0 +1,1 @@
+"""The linear-analysis layer: trim, linearisation, loop transfers, margins."""

@@ -1,0 +1,1 @@
+"""The report layer: margin reports, figures and the paper reproduction."""
