@@ -29,16 +29,17 @@ from auvblocks.campaign.sweep import grid, parse_range, save, sweep  # noqa: E40
 HERE = Path(__file__).parent
 OUT = HERE / "out"
 PAPER_TIMES = {"aft": 50.0, "surface": 25.0}
-METRICS = [("pitch_post_fault_peak_deg", "post-fault peak |e_theta| (deg)"),
-           ("pitch_settling_s", "pitch settling time (s)"),
-           ("depth_rms_m", "depth RMS error (m)")]
+METRICS = [
+    ("pitch_post_fault_peak_deg", "post-fault peak |e_theta| (deg)"),
+    ("pitch_settling_s", "pitch settling time (s)"),
+    ("depth_rms_m", "depth RMS error (m)"),
+]
 
 
 def cases(quick: bool = False) -> list[dict]:
     """Both controllers x both faults x fault times (5 to 250 s by 5 s; 3 times when quick)."""
     times = [25.0, 50.0, 100.0] if quick else parse_range("5:250:5", "fault_time")
-    return grid(fault=["aft", "surface"], fault_time=times,
-                controller=["baseline", "proposed"])
+    return grid(fault=["aft", "surface"], fault_time=times, controller=["baseline", "proposed"])
 
 
 def advantage(df) -> dict:
@@ -55,10 +56,13 @@ def advantage(df) -> dict:
         for col, _ in METRICS:
             b = piv["baseline"].loc[common, col].fillna(np.inf)
             p = piv["proposed"].loc[common, col].fillna(np.inf)
-            res[col] = {"proposed_better": int((p < b).sum()), "equal": int((p == b).sum()),
-                        "baseline_better": int((p > b).sum()),
-                        "baseline_median": float(np.median(b)),
-                        "proposed_median": float(np.median(p))}
+            res[col] = {
+                "proposed_better": int((p < b).sum()),
+                "equal": int((p == b).sum()),
+                "baseline_better": int((p > b).sum()),
+                "baseline_median": float(np.median(b)),
+                "proposed_median": float(np.median(p)),
+            }
         out[fault] = res
     return out
 
@@ -66,10 +70,11 @@ def advantage(df) -> dict:
 def figure(df, path: Path) -> None:
     """Metrics against fault time: rows aft / surface, one line per controller."""
     ok = df[df["status"] == "ok"]
-    fig, axes = plt.subplots(2, len(METRICS), figsize=(11, 5.2), sharex=True,
-                             layout="constrained")
-    style = {"baseline": dict(color="tab:blue", marker="o"),
-             "proposed": dict(color="tab:orange", marker="s")}
+    fig, axes = plt.subplots(2, len(METRICS), figsize=(11, 5.2), sharex=True, layout="constrained")
+    style = {
+        "baseline": dict(color="tab:blue", marker="o"),
+        "proposed": dict(color="tab:orange", marker="s"),
+    }
     for i, fault in enumerate(("aft", "surface")):
         for j, (col, label) in enumerate(METRICS):
             ax = axes[i, j]
@@ -78,16 +83,23 @@ def figure(df, path: Path) -> None:
                 ax.plot(g["fault_time"], g[col], ms=3, lw=1, label=c, **style[c])
                 never = g[g[col].isna()]
                 if col.endswith("settling_s") and len(never):
-                    ax.plot(never["fault_time"], np.full(len(never), 300.0), ls="none",
-                            marker="x", color=style[c]["color"])
+                    ax.plot(
+                        never["fault_time"],
+                        np.full(len(never), 300.0),
+                        ls="none",
+                        marker="x",
+                        color=style[c]["color"],
+                    )
             ax.axvline(PAPER_TIMES[fault], color="k", lw=0.6, ls=":")
             ax.set_title(f"{fault} fault: {label}", fontsize=9)
             ax.grid(alpha=0.3)
             if i == 1:
                 ax.set_xlabel("fault time (s)")
     axes[0, 0].legend(fontsize=8)
-    fig.suptitle("Fault-time sweep, 300 s runs (dotted: the paper's fault time; "
-                 "x at 300 s: never settles)", fontsize=9)
+    fig.suptitle(
+        "Fault-time sweep, 300 s runs (dotted: the paper's fault time; x at 300 s: never settles)",
+        fontsize=9,
+    )
     fig.savefig(path, dpi=90)
     plt.close(fig)
 
@@ -109,14 +121,18 @@ def main(argv: list[str] | None = None):
     figure(df, out / "fault_time_sweep.png")
     if args.figure:
         figure(df, args.figure)
-    print(f"{len(df)} cases, {int((df['status'] != 'ok').sum())} failed, "
-          f"{df['wall_time_s'].sum():.0f} s of worker time")
+    print(
+        f"{len(df)} cases, {int((df['status'] != 'ok').sum())} failed, "
+        f"{df['wall_time_s'].sum():.0f} s of worker time"
+    )
     for fault, res in summary.items():
         for col, _ in METRICS:
             r = res[col]
-            print(f"{fault:8s} {col:27s} proposed better at {r['proposed_better']}/"
-                  f"{res['fault_times']} fault times (median {r['baseline_median']:.3g} -> "
-                  f"{r['proposed_median']:.3g})")
+            print(
+                f"{fault:8s} {col:27s} proposed better at {r['proposed_better']}/"
+                f"{res['fault_times']} fault times (median {r['baseline_median']:.3g} -> "
+                f"{r['proposed_median']:.3g})"
+            )
     return df
 
 

@@ -30,18 +30,27 @@ HERE = Path(__file__).parent
 OUT = HERE / "out"
 UNCERTAIN = ("vehicle.M", "vehicle.D_lin", "vehicle.D_quad")
 FAULTS = {"aft": 50.0, "surface": 25.0}
-METRICS = [("depth_settling_s", "depth settling time (s)"),
-           ("pitch_settling_s", "pitch settling time (s)"),
-           ("pitch_post_fault_peak_deg", "post-fault peak |e_theta| (deg)"),
-           ("pitch_pre_fault_peak_deg", "pre-fault peak |e_theta| (deg)")]
+METRICS = [
+    ("depth_settling_s", "depth settling time (s)"),
+    ("pitch_settling_s", "pitch settling time (s)"),
+    ("pitch_post_fault_peak_deg", "post-fault peak |e_theta| (deg)"),
+    ("pitch_pre_fault_peak_deg", "pre-fault peak |e_theta| (deg)"),
+]
 
 
 def cases(n: int, seed: int) -> list[dict]:
     """n samples x {baseline, proposed} x {aft at 50 s, surface at 25 s}."""
     out = []
     for fault, t in FAULTS.items():
-        out += monte_carlo(n, seed, spread=0.2, uncertain=UNCERTAIN,
-                           controller=["baseline", "proposed"], fault=fault, fault_time=t)
+        out += monte_carlo(
+            n,
+            seed,
+            spread=0.2,
+            uncertain=UNCERTAIN,
+            controller=["baseline", "proposed"],
+            fault=fault,
+            fault_time=t,
+        )
     return out
 
 
@@ -55,9 +64,16 @@ def summarise(df) -> dict:
             q = {}
             for c in ("baseline", "proposed"):
                 v = g.loc[g["controller"] == c, col]
-                q[c] = {"n": int(v.size), "never": int(v.isna().sum()),
-                        **{f"q{int(100 * p)}": (float(np.nanquantile(v, p)) if v.notna().any()
-                                                else None) for p in (0.05, 0.5, 0.95)}}
+                q[c] = {
+                    "n": int(v.size),
+                    "never": int(v.isna().sum()),
+                    **{
+                        f"q{int(100 * p)}": (
+                            float(np.nanquantile(v, p)) if v.notna().any() else None
+                        )
+                        for p in (0.05, 0.5, 0.95)
+                    },
+                }
             b = g[g["controller"] == "baseline"].set_index("sample")[col].fillna(np.inf)
             p = g[g["controller"] == "proposed"].set_index("sample")[col].fillna(np.inf)
             common = b.index.intersection(p.index)
@@ -78,8 +94,11 @@ def figure(df, path: Path) -> None:
             ax = axes[i, j]
             g = ok[ok["fault"] == fault]
             finite = g[col].dropna()
-            bins = (np.linspace(finite.min(), finite.max(), 25) if finite.size
-                    and finite.max() > finite.min() else 10)
+            bins = (
+                np.linspace(finite.min(), finite.max(), 25)
+                if finite.size and finite.max() > finite.min()
+                else 10
+            )
             for c in ("baseline", "proposed"):
                 v = g.loc[g["controller"] == c, col]
                 never = int(v.isna().sum())
@@ -92,8 +111,9 @@ def figure(df, path: Path) -> None:
             ax.legend(fontsize=7)
             ax.grid(alpha=0.3)
     n = int(ok["sample"].nunique()) if len(ok) else 0
-    fig.suptitle(f"Monte Carlo, {n} vehicles with M, D_lin, D_quad each scaled by U(0.8, 1.2)",
-                 fontsize=9)
+    fig.suptitle(
+        f"Monte Carlo, {n} vehicles with M, D_lin, D_quad each scaled by U(0.8, 1.2)", fontsize=9
+    )
     fig.savefig(path, dpi=90)
     plt.close(fig)
 
@@ -117,15 +137,21 @@ def main(argv: list[str] | None = None):
     figure(df, out / "monte_carlo.png")
     if args.figure:
         figure(df, args.figure)
-    print(f"{len(df)} cases, {int((df['status'] != 'ok').sum())} failed, "
-          f"{df['wall_time_s'].sum():.0f} s of worker time")
+    print(
+        f"{len(df)} cases, {int((df['status'] != 'ok').sum())} failed, "
+        f"{df['wall_time_s'].sum():.0f} s of worker time"
+    )
     for fault, r in summary.items():
         for col, _ in METRICS:
             q = r[col]
-            fmt = ", ".join(f"{c} median {q[c]['q50']} [{q[c]['q5']}, {q[c]['q95']}]"
-                            f" never {q[c]['never']}" for c in ("baseline", "proposed"))
-            print(f"{fault:8s} {col:27s} {fmt}; proposed better in {q['proposed_better']}/"
-                  f"{q['pairs']}")
+            fmt = ", ".join(
+                f"{c} median {q[c]['q50']} [{q[c]['q5']}, {q[c]['q95']}] never {q[c]['never']}"
+                for c in ("baseline", "proposed")
+            )
+            print(
+                f"{fault:8s} {col:27s} {fmt}; proposed better in {q['proposed_better']}/"
+                f"{q['pairs']}"
+            )
     return df
 
 

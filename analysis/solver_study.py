@@ -39,12 +39,12 @@ RTOLS = (1e-4, 1e-6, 1e-8)
 REFERENCES = (("LSODA", 1e-10), ("Radau", 1e-10), ("LSODA", 1e-9), ("LSODA", 1e-8))
 
 
-class _Timeout(Exception):
+class _TimeoutError(Exception):
     pass
 
 
 def _alarm(signum, frame):
-    raise _Timeout
+    raise _TimeoutError
 
 
 def run(scenario: Scenario, method: str, rtol: float, timeout: float):
@@ -56,7 +56,7 @@ def run(scenario: Scenario, method: str, rtol: float, timeout: float):
     try:
         resp = simulate(sc)
         status = "ok"
-    except _Timeout:
+    except _TimeoutError:
         resp, status = None, f"timeout > {timeout:.0f} s"
     except Exception as exc:  # a failed integration is a result of the study
         resp, status = None, "failed: " + str(exc).split(": ", 2)[-1][:80]
@@ -75,16 +75,20 @@ def _compare(resp, ref) -> dict:
         return {"max_dz_m": None, "max_dtheta_deg": None}
     z, zr = resp.outputs[2], ref.outputs[2]
     th, thr = resp.outputs[4], ref.outputs[4]
-    return {"max_dz_m": float(np.abs(z - zr).max()),
-            "max_dtheta_deg": float(np.degrees(np.abs(th - thr)).max())}
+    return {
+        "max_dz_m": float(np.abs(z - zr).max()),
+        "max_dtheta_deg": float(np.degrees(np.abs(th - thr)).max()),
+    }
 
 
 def study(quick: bool = False, timeout: float = 90.0) -> dict:
     scenarios = paper_scenarios()
     methods, rtols = METHODS, RTOLS
     if quick:
-        scenarios = {n: dataclasses.replace(scenarios[n], duration=30.0, fault_time=20.0)
-                     for n in ("baseline_aft", "proposed_aft")}
+        scenarios = {
+            n: dataclasses.replace(scenarios[n], duration=30.0, fault_time=20.0)
+            for n in ("baseline_aft", "proposed_aft")
+        }
         methods, rtols = ("BDF", "LSODA"), (1e-6,)
     simulate(Scenario(controller="proposed", fault="aft", fault_time=0.5, duration=1.0))  # jit
     out = {"quick": quick, "timeout_s": timeout, "scenarios": {}}
@@ -92,11 +96,22 @@ def study(quick: bool = False, timeout: float = 90.0) -> dict:
         ref, ref_label = None, None
         for method, rtol in REFERENCES:
             resp, status, wall = run(sc, method, rtol, timeout)
-            print(f"{name} reference {method} {rtol:g}: {status} ({wall:.1f} s)",
-                  file=sys.stderr, flush=True)
+            print(
+                f"{name} reference {method} {rtol:g}: {status} ({wall:.1f} s)",
+                file=sys.stderr,
+                flush=True,
+            )
             if resp is not None:
-                ref, ref_label = resp, {"method": method, "rtol": rtol, "nfev": resp.nfev,
-                                        "wall_s": wall, "metrics": _metrics(resp)}
+                ref, ref_label = (
+                    resp,
+                    {
+                        "method": method,
+                        "rtol": rtol,
+                        "nfev": resp.nfev,
+                        "wall_s": wall,
+                        "metrics": _metrics(resp),
+                    },
+                )
                 break
         rows = []
         for method in methods:
@@ -108,8 +123,11 @@ def study(quick: bool = False, timeout: float = 90.0) -> dict:
                     if ref is not None:
                         row.update(_compare(resp, ref))
                 rows.append(row)
-                print(f"{name} {method} {rtol:g}: {status} ({wall:.1f} s)", file=sys.stderr,
-                      flush=True)
+                print(
+                    f"{name} {method} {rtol:g}: {status} ({wall:.1f} s)",
+                    file=sys.stderr,
+                    flush=True,
+                )
         out["scenarios"][name] = {"reference": ref_label, "runs": rows}
     return out
 
@@ -120,8 +138,14 @@ def _fmt(v, spec):
 
 def markdown(result: dict) -> str:
     """One table per scenario: accuracy against the reference, metrics and cost."""
-    keys = ("depth_settling_s", "depth_rms_m", "pitch_pre_fault_peak_deg",
-            "pitch_post_fault_peak_deg", "pitch_settling_s", "pitch_rms_deg")
+    keys = (
+        "depth_settling_s",
+        "depth_rms_m",
+        "pitch_pre_fault_peak_deg",
+        "pitch_post_fault_peak_deg",
+        "pitch_settling_s",
+        "pitch_rms_deg",
+    )
     lines = []
     for name, res in result["scenarios"].items():
         ref = res["reference"]
@@ -130,12 +154,17 @@ def markdown(result: dict) -> str:
             lines.append("No reference run finished.\n")
         else:
             m = ref["metrics"]
-            lines.append(f"Reference: {ref['method']} rtol {ref['rtol']:g} ({ref['nfev']} evals, "
-                         f"{ref['wall_s']:.1f} s); metrics "
-                         + ", ".join(f"{k} {_fmt(m[k], '.2f')}" for k in keys) + "\n")
-        lines.append("| method | rtol | status | evals | wall s | max dz m | max dtheta deg | "
-                     "depth settl. s | depth RMS m | pitch pre/post peak deg | "
-                     "pitch settl. s | pitch RMS deg |")
+            lines.append(
+                f"Reference: {ref['method']} rtol {ref['rtol']:g} ({ref['nfev']} evals, "
+                f"{ref['wall_s']:.1f} s); metrics "
+                + ", ".join(f"{k} {_fmt(m[k], '.2f')}" for k in keys)
+                + "\n"
+            )
+        lines.append(
+            "| method | rtol | status | evals | wall s | max dz m | max dtheta deg | "
+            "depth settl. s | depth RMS m | pitch pre/post peak deg | "
+            "pitch settl. s | pitch RMS deg |"
+        )
         lines.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
         for r in res["runs"]:
             m = r.get("metrics") or {}
@@ -146,17 +175,26 @@ def markdown(result: dict) -> str:
                 f"{_fmt(m.get('depth_settling_s'), '.1f')} | {_fmt(m.get('depth_rms_m'), '.2f')} | "
                 f"{_fmt(m.get('pitch_pre_fault_peak_deg'), '.2f')}/"
                 f"{_fmt(m.get('pitch_post_fault_peak_deg'), '.2f')} | "
-                f"{_fmt(m.get('pitch_settling_s'), '.1f')} | {_fmt(m.get('pitch_rms_deg'), '.2f')} |")
+                f"{_fmt(m.get('pitch_settling_s'), '.1f')} | "
+                f"{_fmt(m.get('pitch_rms_deg'), '.2f')} |"
+            )
         lines.append("")
     return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true",
-                        help="two scenarios, 30 s horizon, BDF and LSODA at rtol 1e-6")
-    parser.add_argument("--timeout", type=float, default=None,
-                        help="abandon a run after this many seconds [s] (default 90, quick 10)")
+    parser.add_argument(
+        "--quick",
+        action="store_true",
+        help="two scenarios, 30 s horizon, BDF and LSODA at rtol 1e-6",
+    )
+    parser.add_argument(
+        "--timeout",
+        type=float,
+        default=None,
+        help="abandon a run after this many seconds [s] (default 90, quick 10)",
+    )
     args = parser.parse_args(argv)
     timeout = args.timeout or (10.0 if args.quick else 90.0)
     result = study(args.quick, timeout)

@@ -8,26 +8,44 @@ Quick start::
     print(paper_metrics(resp))
 """
 
-from .sim.diagram import closed_loop, diagram_blocks
-from .exceptions import (
-                         AuvblocksError,
-                         ParameterError,
-                         SignalError,
-                         SimulationError,
-                         SingularityError,
-                         TrimError,
-)
 from .blocks.faults import FaultSchedule
-from .sim.metrics import PaperMetrics, paper_metrics
-from .model.params import Gains, Vehicle, paper_gains, paper_vehicle
 from .blocks.reference import ramp_reference, smooth_reference
+from .exceptions import (
+    AuvblocksError,
+    ParameterError,
+    SignalError,
+    SimulationError,
+    SingularityError,
+    TrimError,
+)
+from .model.params import Gains, Vehicle, paper_gains, paper_vehicle
+from .sim.diagram import closed_loop, diagram_blocks
+from .sim.metrics import PaperMetrics, paper_metrics
 from .sim.simulate import Scenario, SolverOptions, paper_scenarios, simulate
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "Scenario", "SolverOptions", "simulate", "paper_scenarios", "closed_loop", "diagram_blocks",
-    "paper_metrics", "PaperMetrics", "Vehicle", "Gains", "paper_vehicle", "paper_gains",
-    "FaultSchedule", "ramp_reference", "smooth_reference", "AuvblocksError", "ParameterError",
-    "SignalError", "SimulationError", "SingularityError", "TrimError", "__version__",
+    "Scenario",
+    "SolverOptions",
+    "simulate",
+    "paper_scenarios",
+    "closed_loop",
+    "diagram_blocks",
+    "paper_metrics",
+    "PaperMetrics",
+    "Vehicle",
+    "Gains",
+    "paper_vehicle",
+    "paper_gains",
+    "FaultSchedule",
+    "ramp_reference",
+    "smooth_reference",
+    "AuvblocksError",
+    "ParameterError",
+    "SignalError",
+    "SimulationError",
+    "SingularityError",
+    "TrimError",
+    "__version__",
 ]

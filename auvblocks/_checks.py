@@ -15,8 +15,9 @@ def choice(value, name: str, options):
     return value
 
 
-def real(value, name: str, *, lo: float | None = None, lo_open: bool = False,
-         hi: float | None = None) -> float:
+def real(
+    value, name: str, *, lo: float | None = None, lo_open: bool = False, hi: float | None = None
+) -> float:
     """A finite float, optionally bounded below (>= lo, or > lo) and above (<= hi)."""
     if isinstance(value, (str, bytes, bool)):
         raise ParameterError(f"{name} must be a real number, got {value!r}")

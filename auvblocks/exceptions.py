@@ -7,8 +7,15 @@ call without opening the library.
 
 from __future__ import annotations
 
-__all__ = ["AuvblocksError", "ParameterError", "SignalError", "SimulationError", "SingularityError", "TrimError",
-           "MissingExtraError"]
+__all__ = [
+    "AuvblocksError",
+    "ParameterError",
+    "SignalError",
+    "SimulationError",
+    "SingularityError",
+    "TrimError",
+    "MissingExtraError",
+]
 
 
 class AuvblocksError(Exception):

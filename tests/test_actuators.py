@@ -80,16 +80,23 @@ def _simulate(sys, levels, hold=0.4, health=1.0):
     t = np.array(t)
     t_eval = np.linspace(0.0, t[-1], 400 * len(levels) + 1)
     U = np.vstack([u, np.full(t.size, health)])
-    resp = ct.input_output_response(sys, t, U, [0.0, 0.0], t_eval=t_eval,
-                                    solve_ivp_method="RK45",
-                                    solve_ivp_kwargs={"rtol": 1e-10, "atol": 1e-10})
+    resp = ct.input_output_response(
+        sys,
+        t,
+        U,
+        [0.0, 0.0],
+        t_eval=t_eval,
+        solve_ivp_method="RK45",
+        solve_ivp_kwargs={"rtol": 1e-10, "atol": 1e-10},
+    )
     return resp
 
 
 # Subnormal commands are excluded: scipy's LSODA returns NaN on a 1e-308 input, an
 # integrator artefact unrelated to the blocks (RK45 is used below for the same reason).
-commands = st.lists(st.floats(-500.0, 500.0, allow_nan=False, allow_subnormal=False),
-                    min_size=1, max_size=4)
+commands = st.lists(
+    st.floats(-500.0, 500.0, allow_nan=False, allow_subnormal=False), min_size=1, max_size=4
+)
 
 
 @pytest.mark.parametrize("which, model", CASES, ids=IDS)
@@ -121,14 +128,17 @@ def test_filter_then_saturate_filter_state_exceeds_the_limit(which):
     assert resp2.outputs[0][-1] == pytest.approx(limit, rel=0.03)
 
 
-@pytest.mark.parametrize("xi, xi_dot, expected", [
-    (10.0, 3.0, (10.0, 3.0)),     # inside: F = xi, F_dot = xi_dot
-    (-49.9, -2.0, (-49.9, -2.0)),
-    (50.0, 3.0, (50.0, 0.0)),     # at the limit: clipped, rate zero
-    (60.0, 3.0, (50.0, 0.0)),     # beyond: F = limit, F_dot = 0
-    (60.0, -3.0, (50.0, 0.0)),    # beyond, even while coming back
-    (-75.0, 4.0, (-50.0, 0.0)),
-])
+@pytest.mark.parametrize(
+    "xi, xi_dot, expected",
+    [
+        (10.0, 3.0, (10.0, 3.0)),  # inside: F = xi, F_dot = xi_dot
+        (-49.9, -2.0, (-49.9, -2.0)),
+        (50.0, 3.0, (50.0, 0.0)),  # at the limit: clipped, rate zero
+        (60.0, 3.0, (50.0, 0.0)),  # beyond: F = limit, F_dot = 0
+        (60.0, -3.0, (50.0, 0.0)),  # beyond, even while coming back
+        (-75.0, 4.0, (-50.0, 0.0)),
+    ],
+)
 def test_filter_then_saturate_output_and_rate(xi, xi_dot, expected):
     assert actuator_output(xi, xi_dot, 1.0, 50.0, "filter_then_saturate") == expected
     sys = actuator("f", V, model="filter_then_saturate")
@@ -141,13 +151,16 @@ def test_saturate_then_filter_output_is_the_filter_state(xi, xi_dot):
     np.testing.assert_array_equal(sys.output(0.0, [xi, xi_dot], [0.0, 1.0]), [xi, xi_dot])
 
 
-@pytest.mark.parametrize("model, u, drive", [
-    ("saturate_then_filter", 500.0, 50.0),   # the command is clipped before the lag
-    ("saturate_then_filter", -80.0, -50.0),
-    ("saturate_then_filter", 20.0, 20.0),
-    ("filter_then_saturate", 500.0, 500.0),  # the raw command drives the lag
-    ("filter_then_saturate", -80.0, -80.0),
-])
+@pytest.mark.parametrize(
+    "model, u, drive",
+    [
+        ("saturate_then_filter", 500.0, 50.0),  # the command is clipped before the lag
+        ("saturate_then_filter", -80.0, -50.0),
+        ("saturate_then_filter", 20.0, 20.0),
+        ("filter_then_saturate", 500.0, 500.0),  # the raw command drives the lag
+        ("filter_then_saturate", -80.0, -80.0),
+    ],
+)
 def test_rhs_drive(model, u, drive):
     a1, a2 = V.thruster_tf
     xi, xi_dot = 5.0, 2.0
@@ -158,8 +171,9 @@ def test_rhs_drive(model, u, drive):
 
 
 def test_saturate_is_symmetric():
-    np.testing.assert_array_equal(saturate(np.array([-100.0, -30.0, 0.0, 29.0, 31.0]), 30.0),
-                                  [-30.0, -30.0, 0.0, 29.0, 30.0])
+    np.testing.assert_array_equal(
+        saturate(np.array([-100.0, -30.0, 0.0, 29.0, 31.0]), 30.0), [-30.0, -30.0, 0.0, 29.0, 30.0]
+    )
 
 
 # ------------------------------------------------------------- faults -------------
@@ -182,14 +196,17 @@ def test_failed_actuator_from_start_stays_at_zero(which):
 
 
 # ------------------------------------------------------------- factories ----------
-@pytest.mark.parametrize("call, match", [
-    (lambda: actuator("f", V, model="saturate"), "actuator_model"),
-    (lambda: actuator("f", V, model="filter_then_saturate "), "actuator_model"),
-    (lambda: actuator_blocks(V, model="linear"), "actuator_model"),
-    (lambda: actuator("x", V), "which"),
-    (lambda: thruster("y", V), "which"),
-    (lambda: control_surface(V, model="nope"), "actuator_model"),
-])
+@pytest.mark.parametrize(
+    "call, match",
+    [
+        (lambda: actuator("f", V, model="saturate"), "actuator_model"),
+        (lambda: actuator("f", V, model="filter_then_saturate "), "actuator_model"),
+        (lambda: actuator_blocks(V, model="linear"), "actuator_model"),
+        (lambda: actuator("x", V), "which"),
+        (lambda: thruster("y", V), "which"),
+        (lambda: control_surface(V, model="nope"), "actuator_model"),
+    ],
+)
 def test_unknown_names_raise(call, match):
     with pytest.raises(ParameterError, match=match):
         call()

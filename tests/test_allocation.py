@@ -81,8 +81,9 @@ def test_allocation_is_a_right_inverse_of_the_surviving_configuration(delta):
     if FAILED[delta] is not None:
         T[:, FAILED[delta]] = 0.0
     np.testing.assert_allclose(T @ allocation_matrix(delta, L_f, L_a), np.eye(2), atol=1e-15)
-    np.testing.assert_allclose(T @ pseudo_inverse_matrix(delta, L_f, L_a), np.eye(2),
-                               atol=1e-12)  # pinv via SVD: round-off ~ 1e-15 * cond
+    np.testing.assert_allclose(
+        T @ pseudo_inverse_matrix(delta, L_f, L_a), np.eye(2), atol=1e-12
+    )  # pinv via SVD: round-off ~ 1e-15 * cond
 
 
 @pytest.mark.parametrize("delta", [1, 2])
@@ -95,8 +96,12 @@ def test_allocation_commands_nothing_to_the_failed_actuator(delta):
 def test_with_one_actuator_dead_the_pseudo_inverse_is_eq_18(delta):
     # Two equations, two live actuators: the solution is unique, so the Moore-Penrose
     # allocation and the paper's B_bar(delta) must coincide.
-    np.testing.assert_allclose(pseudo_inverse_matrix(delta, L_f, L_a),
-                               allocation_matrix(delta, L_f, L_a), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(
+        pseudo_inverse_matrix(delta, L_f, L_a),
+        allocation_matrix(delta, L_f, L_a),
+        rtol=0,
+        atol=1e-12,
+    )
 
 
 @given(tz=tau_z, tm=tau_m)
@@ -115,26 +120,38 @@ def test_faultless_thrusters_make_no_pitch_moment(tz):
     assert u_y == 0.0
 
 
-@pytest.mark.parametrize("delta, expected", [
-    # EQUATIONS.md, with L_f = 1, L_a = 1.5, L = 2.5
-    (0, [[0.6, 0.0], [0.4, 0.0], [0.0, 1.0]]),
-    (1, [[1.0, 0.0], [0.0, 0.0], [1.0, 1.0]]),
-    (2, [[0.6, -0.4], [0.4, 0.4], [0.0, 0.0]]),
-])
+@pytest.mark.parametrize(
+    "delta, expected",
+    [
+        # EQUATIONS.md, with L_f = 1, L_a = 1.5, L = 2.5
+        (0, [[0.6, 0.0], [0.4, 0.0], [0.0, 1.0]]),
+        (1, [[1.0, 0.0], [0.0, 0.0], [1.0, 1.0]]),
+        (2, [[0.6, -0.4], [0.4, 0.4], [0.0, 0.0]]),
+    ],
+)
 def test_allocation_matrices_are_eqs_14_and_18(delta, expected):
-    np.testing.assert_allclose(allocation_matrix(delta, L_f, L_a), expected, rtol=0,
-                               atol=1e-15)
+    np.testing.assert_allclose(allocation_matrix(delta, L_f, L_a), expected, rtol=0, atol=1e-15)
 
 
 def test_actuator_forces_is_eq_13():
     # tau = [0, 0, F_f + F_a, 0, M_y + L_a F_a - L_f F_f, 0]
-    np.testing.assert_allclose(actuator_forces([10.0, 20.0, 3.0], L_f, L_a),
-                               [0, 0, 30.0, 0, 3.0 + 1.5 * 20.0 - 1.0 * 10.0, 0])
+    np.testing.assert_allclose(
+        actuator_forces([10.0, 20.0, 3.0], L_f, L_a),
+        [0, 0, 30.0, 0, 3.0 + 1.5 * 20.0 - 1.0 * 10.0, 0],
+    )
 
 
 # ------------------------------------------------------------------ bad delta ------
-BAD_DELTAS = [3, -1, 0.5, 1.2, "aft", None,
-              pytest.param(math.nan, id="nan"), pytest.param(math.inf, id="inf")]
+BAD_DELTAS = [
+    3,
+    -1,
+    0.5,
+    1.2,
+    "aft",
+    None,
+    pytest.param(math.nan, id="nan"),
+    pytest.param(math.inf, id="inf"),
+]
 
 
 @pytest.mark.parametrize("delta", BAD_DELTAS, ids=repr)
@@ -159,11 +176,15 @@ def test_allocation_block_raises_on_bad_delta(factory):
 
 
 # ------------------------------------------------------------------ blocks ---------
-@pytest.mark.parametrize("factory, matrix_of", [
-    (fault_tolerant_allocation, allocation_matrix),
-    (pseudo_inverse_allocation, pseudo_inverse_matrix),
-    (nominal_allocation, lambda d, lf, la: allocation_matrix(0, lf, la)),
-], ids=["fault_tolerant", "pseudo_inverse", "nominal"])
+@pytest.mark.parametrize(
+    "factory, matrix_of",
+    [
+        (fault_tolerant_allocation, allocation_matrix),
+        (pseudo_inverse_allocation, pseudo_inverse_matrix),
+        (nominal_allocation, lambda d, lf, la: allocation_matrix(0, lf, la)),
+    ],
+    ids=["fault_tolerant", "pseudo_inverse", "nominal"],
+)
 @pytest.mark.parametrize("delta", [0, 1, 2])
 def test_allocation_block_switches_on_delta(factory, matrix_of, delta):
     sys = factory(V)
@@ -171,8 +192,9 @@ def test_allocation_block_switches_on_delta(factory, matrix_of, delta):
     assert list(sys.input_labels) == ["tauc_Z", "tauc_M", "delta"]
     assert list(sys.output_labels) == list(COMMANDS)
     tauc = np.array([37.0, -12.0])
-    np.testing.assert_allclose(sys.output(0.0, [], [*tauc, delta]),
-                               matrix_of(delta, L_f, L_a) @ tauc, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(
+        sys.output(0.0, [], [*tauc, delta]), matrix_of(delta, L_f, L_a) @ tauc, rtol=0, atol=1e-12
+    )
 
 
 def test_actuator_map_block_is_eq_13():

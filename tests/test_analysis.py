@@ -16,8 +16,14 @@ ROOT = Path(__file__).parent.parent
 
 
 def _run(args, tmp_path):
-    proc = subprocess.run([sys.executable, *args], cwd=ROOT, capture_output=True, text=True,
-                          timeout=600, env={**os.environ, "MPLBACKEND": "Agg"})
+    proc = subprocess.run(
+        [sys.executable, *args],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env={**os.environ, "MPLBACKEND": "Agg"},
+    )
     assert proc.returncode == 0, f"{args[0]} failed:\n{proc.stdout[-2000:]}\n{proc.stderr[-3000:]}"
     return proc.stdout
 
@@ -35,12 +41,23 @@ def test_proposed_pitch_quick(tmp_path):
 def test_bench_quick(tmp_path):
     _run(["analysis/bench/run.py", "--quick", "--json", str(tmp_path / "bench.json")], tmp_path)
     data = json.loads((tmp_path / "bench.json").read_text())
-    names = {"baseline_none", "baseline_aft", "baseline_surface", "proposed_aft",
-             "proposed_surface"}
+    names = {
+        "baseline_none",
+        "baseline_aft",
+        "baseline_surface",
+        "proposed_aft",
+        "proposed_surface",
+    }
     assert set(data["scenarios"]) == names
     for row in data["scenarios"].values():
-        assert {"diagram_s", "default_s", "floor_s", "diagram_evals", "default_evals",
-                "floor_evals"} <= set(row)
+        assert {
+            "diagram_s",
+            "default_s",
+            "floor_s",
+            "diagram_evals",
+            "default_evals",
+            "floor_evals",
+        } <= set(row)
 
 
 @pytest.mark.slow

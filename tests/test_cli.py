@@ -33,8 +33,7 @@ def test_reproduce_bad_reading_is_an_error(capsys):
 @pytest.mark.slow
 def test_reproduce_writes_metrics_and_figures(tmp_path, capsys):
     """The main job, as the README runs it (one reading, to keep the test short)."""
-    assert cli.main(["reproduce", "--out", str(tmp_path), "--reading",
-                     "filter_then_saturate"]) == 0
+    assert cli.main(["reproduce", "--out", str(tmp_path), "--reading", "filter_then_saturate"]) == 0
     out = capsys.readouterr().out
     assert "Table 3" in out and "Table 4" in out and "analysis/proposed_pitch.md" in out
     data = json.loads((tmp_path / "metrics.json").read_text())

@@ -14,16 +14,11 @@ import re
 import control as ct
 import pytest
 
-from auvblocks.blocks import actuators
-from auvblocks.blocks import allocation
-from auvblocks.blocks import controllers
-from auvblocks.sim import diagram
-from auvblocks.blocks import faults
-from auvblocks.blocks import plant
-from auvblocks.blocks import reference
-from auvblocks.model import signals as sig
+from auvblocks.blocks import actuators, allocation, controllers, faults, plant, reference
 from auvblocks.blocks.faults import FaultSchedule
+from auvblocks.model import signals as sig
 from auvblocks.model.params import paper_gains, paper_vehicle
+from auvblocks.sim import diagram
 
 V, G = paper_vehicle(), paper_gains()
 
@@ -31,8 +26,11 @@ V, G = paper_vehicle(), paper_gains()
 FACTORIES = [
     (plant.fossen_plant, lambda: plant.fossen_plant(V)),
     (plant.fossen_plant, lambda: plant.fossen_plant(V, coriolis="m2c", restoring="gvect")),
-    *[(actuators.actuator, lambda w=w, m=m: actuators.actuator(w, V, model=m))
-      for w in "fay" for m in actuators.ACTUATOR_MODELS],
+    *[
+        (actuators.actuator, lambda w=w, m=m: actuators.actuator(w, V, model=m))
+        for w in "fay"
+        for m in actuators.ACTUATOR_MODELS
+    ],
     (actuators.thruster, lambda: actuators.thruster("f", V)),
     (actuators.control_surface, lambda: actuators.control_surface(V)),
     (allocation.actuator_map, lambda: allocation.actuator_map(V)),
@@ -42,8 +40,7 @@ FACTORIES = [
     (controllers.model_based_pid, lambda: controllers.model_based_pid(V, G)),
     (controllers.saturation_aware_pid, lambda: controllers.saturation_aware_pid(V, G)),
     (reference.reference_block, lambda: reference.reference_block(reference.ramp_reference())),
-    (reference.reference_block,
-     lambda: reference.reference_block(reference.smooth_reference())),
+    (reference.reference_block, lambda: reference.reference_block(reference.smooth_reference())),
     (faults.fault_schedule, lambda: faults.fault_schedule(FaultSchedule("aft", 50.0))),
     (faults.fault_detector, lambda: faults.fault_detector()),
 ]
@@ -62,8 +59,11 @@ DEFAULT_NAME = re.compile(r"^[uyx]\[\d+\]$")
 
 def _module_doc(module):
     docs = [inspect.getdoc(module) or ""]
-    docs += [inspect.getdoc(getattr(module, n)) or "" for n in getattr(module, "__all__", ())
-             if callable(getattr(module, n))]
+    docs += [
+        inspect.getdoc(getattr(module, n)) or ""
+        for n in getattr(module, "__all__", ())
+        if callable(getattr(module, n))
+    ]
     return "\n".join(docs)
 
 
@@ -84,11 +84,12 @@ def _check(sys, factory, *, check_states=True):
     assert all(isinstance(n, str) and n for n in labels)
     assert not [n for n in labels if DEFAULT_NAME.match(n)], "default signal names"
     io = set(sys.input_labels) | set(sys.output_labels)
-    assert io <= SIGNALS | CUT_INPUTS, f"not in auvblocks.model.signals: {io - SIGNALS - CUT_INPUTS}"
+    assert io <= SIGNALS | CUT_INPUTS, (
+        f"not in auvblocks.model.signals: {io - SIGNALS - CUT_INPUTS}"
+    )
     if check_states:
         doc = _module_doc(inspect.getmodule(factory))
-        undocumented = [n for n in sys.state_labels
-                        if n not in SIGNALS and not _documented(n, doc)]
+        undocumented = [n for n in sys.state_labels if n not in SIGNALS and not _documented(n, doc)]
         assert not undocumented, f"states neither in signals nor documented: {undocumented}"
     # names are unique within each kind
     for kind in (sys.input_labels, sys.output_labels, sys.state_labels):
@@ -100,8 +101,9 @@ def test_block_contract(factory, call):
     _check(call(), factory)
 
 
-@pytest.mark.parametrize("factory, call", LIST_FACTORIES,
-                         ids=[f.__name__ for f, _ in LIST_FACTORIES])
+@pytest.mark.parametrize(
+    "factory, call", LIST_FACTORIES, ids=[f.__name__ for f, _ in LIST_FACTORIES]
+)
 def test_block_list_contract(factory, call):
     for sys in call():
         _check(sys, actuators.actuator)
@@ -109,8 +111,10 @@ def test_block_list_contract(factory, call):
 
 DIAGRAMS = [
     (diagram.closed_loop, lambda c: diagram.closed_loop(controller=c)),
-    (diagram.break_loop, lambda c: diagram.break_loop(diagram.closed_loop(controller=c),
-                                                      ["tauc_Z", "u_y"])),
+    (
+        diagram.break_loop,
+        lambda c: diagram.break_loop(diagram.closed_loop(controller=c), ["tauc_Z", "u_y"]),
+    ),
 ]
 
 
@@ -135,20 +139,27 @@ def test_names_in_use_are_the_check():
 #: public functions of the block modules that are *not* block factories
 PURE = {
     "actuators": {"saturate", "actuator_rhs", "actuator_output"},
-    "allocation": {"actuator_forces", "configuration_matrix", "allocation_matrix",
-                   "pseudo_inverse_matrix", "fault_state", "surface_authority_gain"},
-    "controllers": {"pid_law", "saturation_sum", "saturation_compensation",
-                    "saturation_aware_law"},
+    "allocation": {
+        "actuator_forces",
+        "configuration_matrix",
+        "allocation_matrix",
+        "pseudo_inverse_matrix",
+        "fault_state",
+        "surface_authority_gain",
+    },
+    "controllers": {"pid_law", "saturation_sum", "saturation_compensation", "saturation_aware_law"},
     "plant": {"coriolis_matrix", "restoring_forces", "fossen_rhs"},
     "reference": {"ramp_reference", "smooth_reference"},
     "faults": {"detect"},
-    "diagram": {"diagram_blocks", "checked_interconnect", "default_allocation",
-                "cut_input_name"},
+    "diagram": {"diagram_blocks", "checked_interconnect", "default_allocation", "cut_input_name"},
 }
 
 
-@pytest.mark.parametrize("module", [actuators, allocation, controllers, plant, reference,
-                                    faults, diagram], ids=lambda m: m.__name__)
+@pytest.mark.parametrize(
+    "module",
+    [actuators, allocation, controllers, plant, reference, faults, diagram],
+    ids=lambda m: m.__name__,
+)
 def test_every_factory_is_checked(module):
     # A new public function must be either listed as pure above or covered by FACTORIES.
     short = module.__name__.rsplit(".", 1)[1]
@@ -160,7 +171,12 @@ def test_every_factory_is_checked(module):
 
 def test_undocumented_state_is_caught():
     # Control case: properly named signals, but a state nobody documents.
-    bad = ct.nlsys(lambda t, x, u, p: -x, lambda t, x, u, p: x, inputs=["u_f"],
-                   outputs=["F_f"], states=["mystery_state_zq"])
+    bad = ct.nlsys(
+        lambda t, x, u, p: -x,
+        lambda t, x, u, p: x,
+        inputs=["u_f"],
+        outputs=["F_f"],
+        states=["mystery_state_zq"],
+    )
     with pytest.raises(AssertionError, match="mystery_state_zq"):
         _check(bad, plant.fossen_plant)

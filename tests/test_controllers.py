@@ -13,7 +13,6 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from auvblocks.model import gnc
 from auvblocks.blocks.controllers import (
     model_based_pid,
     pid_law,
@@ -23,6 +22,7 @@ from auvblocks.blocks.controllers import (
     saturation_sum,
 )
 from auvblocks.exceptions import ParameterError
+from auvblocks.model import gnc
 from auvblocks.model.params import paper_gains, paper_vehicle
 from auvblocks.model.signals import OUTPUTS, RATES, TAUC
 
@@ -60,8 +60,7 @@ def test_pid_tracking_without_error_is_the_inverse_dynamics():
     tau_c, s = pid_law(ETA, NU, ETA, eta_d_dot, eta_d_ddot, Z6, V, G)
     nu_r_dot = gnc.J_inv_dot(ETA, NU) @ eta_d_dot + gnc.J_inv(ETA) @ eta_d_ddot
     np.testing.assert_allclose(s, 0.0, atol=1e-12)
-    np.testing.assert_allclose(tau_c, V.M @ nu_r_dot + V.damping(NU) @ NU, rtol=1e-10,
-                               atol=1e-10)
+    np.testing.assert_allclose(tau_c, V.M @ nu_r_dot + V.damping(NU) @ NU, rtol=1e-10, atol=1e-10)
 
 
 @pytest.mark.parametrize("z_d, theta_d", [(1.0, 0.0), (50.0, 0.0), (0.0, 0.1), (-5.0, -0.2)])
@@ -93,8 +92,7 @@ def test_baseline_block_state_derivative_is_gamma_s():
     u = np.r_[ETA, NU, eta_d, Z6, Z6]
     _, s = pid_law(ETA, NU, eta_d, Z6, Z6, Z6, V, gains)
     assert np.linalg.norm(s) > 0.1  # control: s is not trivially zero here
-    np.testing.assert_allclose(model_based_pid(V, gains).dynamics(0.0, Z6, u), 2.5 * s,
-                               rtol=1e-12)
+    np.testing.assert_allclose(model_based_pid(V, gains).dynamics(0.0, Z6, u), 2.5 * s, rtol=1e-12)
     np.testing.assert_array_equal(model_based_pid(V, G).dynamics(0.0, Z6, u), 0.0)
 
 
@@ -103,8 +101,9 @@ def test_baseline_block_output_is_pid_law():
     Delta_hat = np.r_[0, 0, 1.0, 0, -2.0, 0]
     u = np.r_[ETA, NU, eta_d, 0.1 * np.ones(6), 0.01 * np.ones(6)]
     expected, _ = pid_law(ETA, NU, eta_d, 0.1 * np.ones(6), 0.01 * np.ones(6), Delta_hat, V, G)
-    np.testing.assert_allclose(model_based_pid(V, G).output(0.0, Delta_hat, u), expected,
-                               rtol=1e-14, atol=1e-14)
+    np.testing.assert_allclose(
+        model_based_pid(V, G).output(0.0, Delta_hat, u), expected, rtol=1e-14, atol=1e-14
+    )
 
 
 # ------------------------------------------------------------------- Sigma --------
@@ -114,15 +113,19 @@ def _sigma_definition(F, F_dot):
     return float(np.sum(K * np.exp(LAM * (F**2 - LIMITS**2)) * 2 * LAM * F * F_dot))
 
 
-@pytest.mark.parametrize("F, F_dot", [
-    ([49.9, 0.0, 0.0], [1.0, 0.0, 0.0]),
-    ([49.5, -49.8, 29.9], [2.0, -1.0, 3.0]),
-    ([50.0, 50.0, 30.0], [1.0, 1.0, 1.0]),    # at the limits: exp(0) = 1
-    ([0.0, 0.0, 0.0], [10.0, 10.0, 10.0]),    # F = 0: zero
-])
+@pytest.mark.parametrize(
+    "F, F_dot",
+    [
+        ([49.9, 0.0, 0.0], [1.0, 0.0, 0.0]),
+        ([49.5, -49.8, 29.9], [2.0, -1.0, 3.0]),
+        ([50.0, 50.0, 30.0], [1.0, 1.0, 1.0]),  # at the limits: exp(0) = 1
+        ([0.0, 0.0, 0.0], [10.0, 10.0, 10.0]),  # F = 0: zero
+    ],
+)
 def test_saturation_sum_closed_form(F, F_dot):
     assert saturation_sum(F, F_dot, LIMITS, K, LAM) == pytest.approx(
-        _sigma_definition(F, F_dot), rel=1e-14, abs=0)
+        _sigma_definition(F, F_dot), rel=1e-14, abs=0
+    )
 
 
 def test_saturation_sum_at_the_limits():
@@ -198,9 +201,11 @@ def test_saturation_compensation_closed_form():
 
 def test_failed_actuator_contributes_nothing():
     # A failed actuator outputs F = F_dot = 0, and F = 0 gives a zero term.
-    assert saturation_sum([49.9, 0.0, 29.9], [1.0, 0.0, 2.0], LIMITS, K, LAM) == \
-        pytest.approx(_sigma_definition([49.9, 0.0, 0.0], [1.0, 0.0, 0.0])
-                      + _sigma_definition([0.0, 0.0, 29.9], [0.0, 0.0, 2.0]), rel=1e-14)
+    assert saturation_sum([49.9, 0.0, 29.9], [1.0, 0.0, 2.0], LIMITS, K, LAM) == pytest.approx(
+        _sigma_definition([49.9, 0.0, 0.0], [1.0, 0.0, 0.0])
+        + _sigma_definition([0.0, 0.0, 29.9], [0.0, 0.0, 2.0]),
+        rel=1e-14,
+    )
 
 
 def test_proposed_block_output_is_the_law():

@@ -15,6 +15,11 @@ import pytest
 from auvblocks.blocks.actuators import ACTUATOR_MODELS
 from auvblocks.blocks.allocation import actuator_forces, allocation_matrix, pseudo_inverse_matrix
 from auvblocks.blocks.controllers import pid_law, saturation_aware_law
+from auvblocks.blocks.faults import FaultSchedule
+from auvblocks.blocks.reference import ramp_reference, smooth_reference
+from auvblocks.exceptions import ParameterError, SignalError
+from auvblocks.model.params import paper_gains, paper_vehicle
+from auvblocks.model.signals import DELTA, ETA, NU, RATES
 from auvblocks.sim.diagram import (
     ALLOCATIONS,
     DIAGRAM_OUTPUTS,
@@ -23,22 +28,20 @@ from auvblocks.sim.diagram import (
     default_allocation,
     diagram_blocks,
 )
-from auvblocks.exceptions import ParameterError, SignalError
-from auvblocks.blocks.faults import FaultSchedule
-from auvblocks.model.params import paper_gains, paper_vehicle
-from auvblocks.blocks.reference import ramp_reference, smooth_reference
-from auvblocks.model.signals import DELTA, ETA, NU, RATES
 
 V, G = paper_vehicle(), paper_gains()
-CONFIGS = [(c, a, m) for c in ("baseline", "proposed") for a in ALLOCATIONS
-           for m in ACTUATOR_MODELS]
+CONFIGS = [
+    (c, a, m) for c in ("baseline", "proposed") for a in ALLOCATIONS for m in ACTUATOR_MODELS
+]
 
 
 @pytest.fixture(scope="module")
 def systems():
     """Every configuration built once (building is the slow part)."""
-    return {cfg: closed_loop(controller=cfg[0], allocation=cfg[1], actuator_model=cfg[2])
-            for cfg in CONFIGS}
+    return {
+        cfg: closed_loop(controller=cfg[0], allocation=cfg[1], actuator_model=cfg[2])
+        for cfg in CONFIGS
+    }
 
 
 @pytest.mark.parametrize("cfg", CONFIGS, ids=["-".join(c) for c in CONFIGS])
@@ -55,8 +58,9 @@ def test_closed_loop_signals(systems, cfg):
 def test_rest_on_a_resting_reference_is_an_equilibrium(cfg):
     # The minimum-jerk reference is at rest at t = 0 (z_d = z_d_dot = z_d_ddot = 0), so
     # zero state must give zero derivative: the wiring injects nothing by itself.
-    sys = closed_loop(controller=cfg[0], allocation=cfg[1], actuator_model=cfg[2],
-                      reference=smooth_reference())
+    sys = closed_loop(
+        controller=cfg[0], allocation=cfg[1], actuator_model=cfg[2], reference=smooth_reference()
+    )
     np.testing.assert_array_equal(sys.dynamics(0.0, np.zeros(sys.nstates), np.zeros(6)), 0.0)
 
 
@@ -73,20 +77,22 @@ def _idx(labels):
     return {n: i for i, n in enumerate(labels)}
 
 
-@pytest.mark.parametrize("controller, allocation, fault, t", [
-    ("baseline", "nominal", None, 2.0),
-    ("baseline", "nominal", "aft", 12.0),
-    ("proposed", "fault_tolerant", "aft", 12.0),
-    ("proposed", "fault_tolerant", "surface", 12.0),
-    ("proposed", "pseudo_inverse", "surface", 12.0),
-    ("proposed", "fault_tolerant", "surface", 7.0),   # before the fault
-])
+@pytest.mark.parametrize(
+    "controller, allocation, fault, t",
+    [
+        ("baseline", "nominal", None, 2.0),
+        ("baseline", "nominal", "aft", 12.0),
+        ("proposed", "fault_tolerant", "aft", 12.0),
+        ("proposed", "fault_tolerant", "surface", 12.0),
+        ("proposed", "pseudo_inverse", "surface", 12.0),
+        ("proposed", "fault_tolerant", "surface", 7.0),  # before the fault
+    ],
+)
 def test_signals_are_consistent_across_the_blocks(controller, allocation, fault, t):
     """At an arbitrary state, every diagram output equals its block's formula."""
     ref = ramp_reference()
     sched = FaultSchedule(fault, 10.0)
-    sys = closed_loop(controller=controller, allocation=allocation, reference=ref,
-                      faults=sched)
+    sys = closed_loop(controller=controller, allocation=allocation, reference=ref, faults=sched)
     sx, so = _idx(sys.state_labels), _idx(sys.output_labels)
     rng = np.random.default_rng(1)
     x = np.zeros(sys.nstates)
@@ -113,8 +119,12 @@ def test_signals_are_consistent_across_the_blocks(controller, allocation, fault,
     np.testing.assert_array_equal(get("F_f_dot", "F_a_dot", "M_y_dot"), F_dot)
 
     # actuator map (Eq. 13)
-    np.testing.assert_allclose(get("tau_X", "tau_Y", "tau_Z", "tau_K", "tau_M", "tau_N"),
-                               actuator_forces(F, V.L_f, V.L_a), rtol=1e-14, atol=1e-14)
+    np.testing.assert_allclose(
+        get("tau_X", "tau_Y", "tau_Z", "tau_K", "tau_M", "tau_N"),
+        actuator_forces(F, V.L_f, V.L_a),
+        rtol=1e-14,
+        atol=1e-14,
+    )
 
     # controller: the law evaluated on the plant's states and the reference
     r = ref(t)
@@ -123,15 +133,22 @@ def test_signals_are_consistent_across_the_blocks(controller, allocation, fault,
         tau_c, _ = pid_law(*args, V, G)
     else:
         tau_c, _ = saturation_aware_law(*args, F, F_dot, V, G)
-    np.testing.assert_allclose(get("tauc_X", "tauc_Y", "tauc_Z", "tauc_K", "tauc_M",
-                                   "tauc_N"), tau_c, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(
+        get("tauc_X", "tauc_Y", "tauc_Z", "tauc_K", "tauc_M", "tauc_N"),
+        tau_c,
+        rtol=1e-12,
+        atol=1e-12,
+    )
 
     # allocation: nominal ignores delta; the switched ones use it
-    matrix = {"nominal": lambda d: allocation_matrix(0, V.L_f, V.L_a),
-              "fault_tolerant": lambda d: allocation_matrix(d, V.L_f, V.L_a),
-              "pseudo_inverse": lambda d: pseudo_inverse_matrix(d, V.L_f, V.L_a)}[allocation]
-    np.testing.assert_allclose(get("u_f", "u_a", "u_y"),
-                               matrix(delta) @ tau_c[[2, 4]], rtol=1e-12, atol=1e-12)
+    matrix = {
+        "nominal": lambda d: allocation_matrix(0, V.L_f, V.L_a),
+        "fault_tolerant": lambda d: allocation_matrix(d, V.L_f, V.L_a),
+        "pseudo_inverse": lambda d: pseudo_inverse_matrix(d, V.L_f, V.L_a),
+    }[allocation]
+    np.testing.assert_allclose(
+        get("u_f", "u_a", "u_y"), matrix(delta) @ tau_c[[2, 4]], rtol=1e-12, atol=1e-12
+    )
     np.testing.assert_array_equal(get(*ETA), eta)
     np.testing.assert_array_equal(get(*NU), nu)
 
@@ -149,14 +166,17 @@ def test_complete_block_list_is_accepted():
     assert sys.nstates == 24
 
 
-@pytest.mark.parametrize("missing, signal", [
-    ("detector", "allocation.delta"),
-    ("reference", "controller.z_d"),
-    ("actuator_map", "plant.tau_Z"),
-    ("faults", "act_a.health_a"),
-    ("act_y", "actuator_map.M_y"),
-    ("allocation", "act_f.u_f"),
-])
+@pytest.mark.parametrize(
+    "missing, signal",
+    [
+        ("detector", "allocation.delta"),
+        ("reference", "controller.z_d"),
+        ("actuator_map", "plant.tau_Z"),
+        ("faults", "act_a.health_a"),
+        ("act_y", "actuator_map.M_y"),
+        ("allocation", "act_f.u_f"),
+    ],
+)
 def test_missing_block_leaves_an_unconnected_signal(missing, signal):
     blocks = diagram_blocks(controller="proposed")
     blocks.pop(missing)
@@ -173,19 +193,23 @@ def test_unused_output_is_an_error():
         checked_interconnect(blocks.values(), inputs=DELTA, outputs=outputs)
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    ({"controller": "pid"}, "controller"),
-    ({"allocation": "least_squares"}, "allocation"),
-    ({"actuator_model": "ideal"}, "actuator_model"),
-    ({"coriolis": "on"}, "coriolis"),
-    ({"restoring": "on"}, "restoring"),
-])
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"controller": "pid"}, "controller"),
+        ({"allocation": "least_squares"}, "allocation"),
+        ({"actuator_model": "ideal"}, "actuator_model"),
+        ({"coriolis": "on"}, "coriolis"),
+        ({"restoring": "on"}, "restoring"),
+    ],
+)
 def test_bad_options_raise(kwargs, match):
     with pytest.raises(ParameterError, match=match):
         closed_loop(**kwargs)
 
 
-@pytest.mark.parametrize("controller, allocation", [("baseline", "nominal"),
-                                                    ("proposed", "fault_tolerant")])
+@pytest.mark.parametrize(
+    "controller, allocation", [("baseline", "nominal"), ("proposed", "fault_tolerant")]
+)
 def test_default_allocation_is_the_papers_pairing(controller, allocation):
     assert default_allocation(controller) == allocation

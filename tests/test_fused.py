@@ -23,27 +23,31 @@ import control as ct
 import numpy as np
 import pytest
 
-from auvblocks.sim.diagram import DIAGRAM_OUTPUTS, closed_loop
-from auvblocks.exceptions import ParameterError, SingularityError
 from auvblocks.blocks.faults import FaultSchedule
+from auvblocks.exceptions import ParameterError, SingularityError
 from auvblocks.sim.compiled import FUSED_STATES, FusedLoop, fused_closed_loop
+from auvblocks.sim.diagram import DIAGRAM_OUTPUTS, closed_loop
 from auvblocks.sim.simulate import Scenario, paper_scenarios, simulate
 
 CONFIGS = [
     dict(controller="baseline"),
     dict(controller="proposed"),
     dict(controller="baseline", allocation="fault_tolerant", faults=FaultSchedule("aft", 1.0)),
-    dict(controller="proposed", allocation="pseudo_inverse",
-         faults=FaultSchedule("surface", 1.0)),
-    dict(controller="proposed", actuator_model="saturate_then_filter",
-         faults=FaultSchedule("aft", 1.0)),
+    dict(controller="proposed", allocation="pseudo_inverse", faults=FaultSchedule("surface", 1.0)),
+    dict(
+        controller="proposed",
+        actuator_model="saturate_then_filter",
+        faults=FaultSchedule("aft", 1.0),
+    ),
     dict(controller="baseline", coriolis="m2c", restoring="gvect"),
 ]
 
 
 def _ids(cfg):
-    return "-".join(f"{v.fault}@{v.fault_time}" if isinstance(v, FaultSchedule) else str(v)
-                    for v in cfg.values())
+    return "-".join(
+        f"{v.fault}@{v.fault_time}" if isinstance(v, FaultSchedule) else str(v)
+        for v in cfg.values()
+    )
 
 
 @pytest.mark.parametrize("cfg", CONFIGS, ids=_ids)
@@ -63,10 +67,12 @@ def test_same_dynamics_and_outputs_as_the_diagram(cfg):
         x = 0.3 * rng.standard_normal(24)
         x[6], x[8], x[10] = 49.7, -51.0, 29.9  # actuators near and past their limits
         u = rng.standard_normal(6)
-        np.testing.assert_allclose(fused.dynamics(t, x, u), diagram.dynamics(t, x, u),
-                                   rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(fused.output(t, x, u), diagram.output(t, x, u),
-                                   rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(
+            fused.dynamics(t, x, u), diagram.dynamics(t, x, u), rtol=1e-12, atol=1e-12
+        )
+        np.testing.assert_allclose(
+            fused.output(t, x, u), diagram.output(t, x, u), rtol=1e-12, atol=1e-12
+        )
 
 
 def _compare(scenario: Scenario):
@@ -94,8 +100,10 @@ def _compare(scenario: Scenario):
     t_sig = fused.t.copy()
     t_sig[first] = np.nextafter(t_sig[first], np.inf)
     t_sig[first - 1] = np.nextafter(t_sig[first - 1], -np.inf)
-    expect = np.stack([sys.output(tk, fused.states[:, k], fused.inputs[:, k])
-                       for k, tk in enumerate(t_sig)], axis=1)
+    expect = np.stack(
+        [sys.output(tk, fused.states[:, k], fused.inputs[:, k]) for k, tk in enumerate(t_sig)],
+        axis=1,
+    )
     np.testing.assert_allclose(fused.outputs, expect, rtol=1e-12, atol=1e-9)
     return fused, diagram
 
@@ -142,11 +150,17 @@ def test_linearize_matches_the_diagram():
 def test_fused_system_interconnects():
     """The fused loop is an ordinary block: wire a disturbance source to it."""
     fused = fused_closed_loop(controller="baseline")
-    source = ct.nlsys(None, lambda t, x, u, params: np.zeros(6), inputs=0,
-                      outputs=[f"Delta_{d}" for d in "XYZKMN"], name="disturbance")
+    source = ct.nlsys(
+        None,
+        lambda t, x, u, params: np.zeros(6),
+        inputs=0,
+        outputs=[f"Delta_{d}" for d in "XYZKMN"],
+        name="disturbance",
+    )
     sys = ct.interconnect([source, fused], inputs=[], outputs=list(DIAGRAM_OUTPUTS))
-    resp = ct.input_output_response(sys, np.linspace(0.0, 0.5, 6), 0,
-                                    solve_ivp_kwargs=dict(rtol=1e-8, atol=1e-10))
+    resp = ct.input_output_response(
+        sys, np.linspace(0.0, 0.5, 6), 0, solve_ivp_kwargs=dict(rtol=1e-8, atol=1e-10)
+    )
     assert resp.outputs.shape == (len(DIAGRAM_OUTPUTS), 6)
     assert np.all(np.isfinite(resp.outputs))
 
@@ -176,8 +190,9 @@ def test_bad_block_argument_is_refused():
 @pytest.mark.parametrize("path", ["fused", "diagram"])
 def test_event_samples_see_left_and_right_signals(path):
     """At the fault time the response holds the pre-fault and the post-fault sample."""
-    resp = simulate(Scenario(controller="proposed", fault="aft", fault_time=2.0, duration=3.0,
-                             path=path))
+    resp = simulate(
+        Scenario(controller="proposed", fault="aft", fault_time=2.0, duration=3.0, path=path)
+    )
     k = np.flatnonzero(resp.time == 2.0)
     assert k.size == 2
     health = resp.outputs[list(resp.output_labels).index("health_a")]
@@ -186,8 +201,9 @@ def test_event_samples_see_left_and_right_signals(path):
     assert delta[k].tolist() == [0.0, 1.0]
 
 
-@pytest.mark.parametrize("option", [dict(surface_authority="speed_squared"),
-                                    dict(remove_failed=True)])
+@pytest.mark.parametrize(
+    "option", [dict(surface_authority="speed_squared"), dict(remove_failed=True)]
+)
 def test_unfused_diagram_options_are_refused(option):
     with pytest.raises(ParameterError, match=next(iter(option))):
         fused_closed_loop(**option)

@@ -7,8 +7,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from auvblocks.model import gnc
 from auvblocks.exceptions import SingularityError
+from auvblocks.model import gnc
 
 EPS = np.finfo(float).eps
 
@@ -24,8 +24,7 @@ vec3 = st.tuples(*(st.floats(-1e3, 1e3, allow_nan=False),) * 3).map(np.array)
 @st.composite
 def poses(draw):
     """eta = [x, y, z, phi, theta, psi] away from the pitch singularity."""
-    return np.array([draw(coord), draw(coord), draw(coord), draw(angle), draw(pitch),
-                     draw(angle)])
+    return np.array([draw(coord), draw(coord), draw(coord), draw(angle), draw(pitch), draw(angle)])
 
 
 @st.composite
@@ -76,8 +75,9 @@ def test_rzyx_is_a_rotation(phi, theta, psi):
 @given(angle, angle, angle)
 def test_rzyx_is_rz_ry_rx(phi, theta, psi):
     # Fossen Eq. 2.18: R = Rz(psi) Ry(theta) Rx(phi), from the elementary rotations.
-    np.testing.assert_allclose(gnc.Rzyx(phi, theta, psi), Rz(psi) @ Ry(theta) @ Rx(phi),
-                               rtol=0, atol=1e-14)
+    np.testing.assert_allclose(
+        gnc.Rzyx(phi, theta, psi), Rz(psi) @ Ry(theta) @ Rx(phi), rtol=0, atol=1e-14
+    )
 
 
 # ---------------------------------------------------------------- T, J ----------
@@ -89,8 +89,7 @@ def test_tzyx_inverts_the_euler_rate_map(phi, theta):
     T_inv_def = np.column_stack([e[0], Rx(phi).T @ e[1], Rx(phi).T @ Ry(theta).T @ e[2]])
     np.testing.assert_allclose(gnc.Tzyx_inv(phi, theta), T_inv_def, rtol=0, atol=1e-14)
     # |T| <= 1/cos(85 deg) ~ 11.5, so the product carries round-off ~ 1e-14.
-    np.testing.assert_allclose(gnc.Tzyx(phi, theta) @ T_inv_def, np.eye(3), rtol=0,
-                               atol=1e-12)
+    np.testing.assert_allclose(gnc.Tzyx(phi, theta) @ T_inv_def, np.eye(3), rtol=0, atol=1e-12)
 
 
 @given(poses())
@@ -142,8 +141,9 @@ def test_J_inv_dot_matches_a_finite_difference(eta, nu):
 def test_J_inv_dot_is_minus_Jinv_Jdot_Jinv(eta, nu):
     Ji = gnc.J_inv(eta)
     # Three products of matrices with norm <= ~260: round-off ~ 1e-11 relative to that.
-    np.testing.assert_allclose(gnc.J_inv_dot(eta, nu), -Ji @ gnc.J_dot(eta, nu) @ Ji,
-                               rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(
+        gnc.J_inv_dot(eta, nu), -Ji @ gnc.J_dot(eta, nu) @ Ji, rtol=1e-9, atol=1e-9
+    )
 
 
 # ---------------------------------------------------------------- singularity ----
@@ -156,8 +156,9 @@ SINGULAR = [
 ]
 
 
-@pytest.mark.parametrize("theta", [np.pi / 2, -np.pi / 2, 3 * np.pi / 2],
-                         ids=["+90deg", "-90deg", "270deg"])
+@pytest.mark.parametrize(
+    "theta", [np.pi / 2, -np.pi / 2, 3 * np.pi / 2], ids=["+90deg", "-90deg", "270deg"]
+)
 @pytest.mark.parametrize("name, call", SINGULAR, ids=[s[0] for s in SINGULAR])
 def test_singularity_raises(name, call, theta):
     with pytest.raises(SingularityError, match="90"):
@@ -181,8 +182,7 @@ def test_tzyx_inv_is_finite_at_the_singularity():
 @st.composite
 def spd_matrices(draw):
     """Random symmetric positive-definite 6x6 M = A A^T + I with |A_ij| <= 10."""
-    A = np.array([[draw(st.floats(-10, 10, allow_nan=False)) for _ in range(6)]
-                  for _ in range(6)])
+    A = np.array([[draw(st.floats(-10, 10, allow_nan=False)) for _ in range(6)] for _ in range(6)])
     return A @ A.T + np.eye(6)
 
 
@@ -253,9 +253,12 @@ small3 = st.tuples(small, small, small).map(np.array)
 @given(weight, weight, angle, angle, small3, small3)
 def test_gvect_matches_its_definition(W, B, theta, phi, r_bg, r_bb):
     # |g| <= ~2 * 5000 * 1.5: round-off ~ 1e4 * 10 eps ~ 1e-11.
-    np.testing.assert_allclose(gnc.gvect(W, B, theta, phi, r_bg, r_bb),
-                               _gvect_definition(W, B, theta, phi, r_bg, r_bb),
-                               rtol=0, atol=1e-9)
+    np.testing.assert_allclose(
+        gnc.gvect(W, B, theta, phi, r_bg, r_bb),
+        _gvect_definition(W, B, theta, phi, r_bg, r_bb),
+        rtol=0,
+        atol=1e-9,
+    )
 
 
 @given(weight, angle, angle)
@@ -264,31 +267,40 @@ def test_gvect_is_zero_when_neutral_and_centred(W, theta, phi):
     np.testing.assert_array_equal(g, 0.0)  # every term has a factor (W - B) or r = 0
 
 
-@pytest.mark.parametrize("W, B, theta, phi, r_bg, r_bb, expected", [
-    # heavy body, level: net weight pushes down (+z), so g_Z = -(W - B)
-    (100.0, 80.0, 0.0, 0.0, (0, 0, 0), (0, 0, 0), (0, 0, -20.0, 0, 0, 0)),
-    # neutral, centre of gravity 0.1 m below buoyancy, pitched 30 deg: righting moment
-    # g_M = z_g W sin(theta) opposes the pitch (Fossen's BG_z W sin(theta))
-    (1000.0, 1000.0, np.pi / 6, 0.0, (0, 0, 0.1), (0, 0, 0), (0, 0, 0, 0, 50.0, 0)),
-    # same, rolled 30 deg: g_K = z_g W cos(theta) sin(phi)
-    (1000.0, 1000.0, 0.0, np.pi / 6, (0, 0, 0.1), (0, 0, 0), (0, 0, 0, 50.0, 0, 0)),
-    # neutral, centre of gravity 0.2 m ahead of buoyancy, level: nose-down moment
-    (500.0, 500.0, 0.0, 0.0, (0.2, 0, 0), (0, 0, 0), (0, 0, 0, 0, 100.0, 0)),
-])
+@pytest.mark.parametrize(
+    "W, B, theta, phi, r_bg, r_bb, expected",
+    [
+        # heavy body, level: net weight pushes down (+z), so g_Z = -(W - B)
+        (100.0, 80.0, 0.0, 0.0, (0, 0, 0), (0, 0, 0), (0, 0, -20.0, 0, 0, 0)),
+        # neutral, centre of gravity 0.1 m below buoyancy, pitched 30 deg: righting moment
+        # g_M = z_g W sin(theta) opposes the pitch (Fossen's BG_z W sin(theta))
+        (1000.0, 1000.0, np.pi / 6, 0.0, (0, 0, 0.1), (0, 0, 0), (0, 0, 0, 0, 50.0, 0)),
+        # same, rolled 30 deg: g_K = z_g W cos(theta) sin(phi)
+        (1000.0, 1000.0, 0.0, np.pi / 6, (0, 0, 0.1), (0, 0, 0), (0, 0, 0, 50.0, 0, 0)),
+        # neutral, centre of gravity 0.2 m ahead of buoyancy, level: nose-down moment
+        (500.0, 500.0, 0.0, 0.0, (0.2, 0, 0), (0, 0, 0), (0, 0, 0, 0, 100.0, 0)),
+    ],
+)
 def test_gvect_closed_forms(W, B, theta, phi, r_bg, r_bb, expected):
-    np.testing.assert_allclose(gnc.gvect(W, B, theta, phi, r_bg, r_bb), expected,
-                               rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(
+        gnc.gvect(W, B, theta, phi, r_bg, r_bb), expected, rtol=1e-12, atol=1e-12
+    )
 
 
 # ---------------------------------------------------------------- shapes ---------
-@pytest.mark.parametrize("call", [
-    lambda: gnc.Smtrx([1.0, 2.0]),
-    lambda: gnc.J(np.zeros(5)),
-    lambda: gnc.J_dot(np.zeros(6), np.zeros(3)),
-    lambda: gnc.m2c(np.eye(3), np.zeros(6)),
-    lambda: gnc.gvect(1.0, 1.0, 0.0, 0.0, np.zeros(2), np.zeros(3)),
-], ids=["Smtrx", "J", "J_dot", "m2c", "gvect"])
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda: gnc.Smtrx([1.0, 2.0]),
+        lambda: gnc.J(np.zeros(5)),
+        lambda: gnc.J_dot(np.zeros(6), np.zeros(3)),
+        lambda: gnc.m2c(np.eye(3), np.zeros(6)),
+        lambda: gnc.gvect(1.0, 1.0, 0.0, 0.0, np.zeros(2), np.zeros(3)),
+    ],
+    ids=["Smtrx", "J", "J_dot", "m2c", "gvect"],
+)
 def test_wrong_shapes_raise(call):
     from auvblocks.exceptions import ParameterError
+
     with pytest.raises(ParameterError, match="shape"):
         call()

@@ -8,12 +8,12 @@ import control as ct
 import numpy as np
 import pytest
 
-from auvblocks.linear import analysis as lin
 from auvblocks.blocks.actuators import ACTUATOR_MODELS, actuator
 from auvblocks.blocks.main_thruster import HoldReference, SurgeLoop, surge_feedforward
-from auvblocks.sim.diagram import DIAGRAM_OUTPUTS, LOOP_SIGNALS, break_loop, closed_loop
 from auvblocks.exceptions import ParameterError, SignalError, TrimError
+from auvblocks.linear import analysis as lin
 from auvblocks.model.params import paper_gains, paper_vehicle
+from auvblocks.sim.diagram import DIAGRAM_OUTPUTS, LOOP_SIGNALS, break_loop, closed_loop
 
 W_CHECK = np.logspace(-3, 1.5, 25)
 
@@ -32,9 +32,11 @@ def flight():
 
 # ------------------------------------------------------------------ analytic checks
 
+
 @pytest.mark.parametrize("model", ACTUATOR_MODELS)
-@pytest.mark.parametrize("which, poles", [("f", (-20.0, -4.0)), ("a", (-20.0, -4.0)),
-                                           ("y", (-10.0, -2.0))])
+@pytest.mark.parametrize(
+    "which, poles", [("f", (-20.0, -4.0)), ("a", (-20.0, -4.0)), ("y", (-10.0, -2.0))]
+)
 def test_actuator_blocks_linearise_to_their_poles(which, poles, model):
     blk = actuator(which, paper_vehicle(), model=model)
     sys = ct.linearize(blk, [0.0, 0.0], [0.0, 1.0])
@@ -82,8 +84,12 @@ def _hand_loop(channel: str):
     kd = M[i, i] * g.Lambda[i] + g.Kd[i]
     kp = Dl[i] * g.Lambda[i] + g.Kp[i] + g.Kd[i] * g.Lambda[i]
     Mb, Db = M[blk, blk], np.diag(Dl[blk])
-    h = ct.ss(-np.linalg.solve(Mb, Db), np.linalg.solve(Mb, np.eye(3))[:, [i - blk.start]],
-              np.eye(3)[[i - blk.start]], 0)
+    h = ct.ss(
+        -np.linalg.solve(Mb, Db),
+        np.linalg.solve(Mb, np.eye(3))[:, [i - blk.start]],
+        np.eye(3)[[i - blk.start]],
+        0,
+    )
     G = 1 / (1 + a1 * s + a2 * s**2)
     return (kd + kp / s) * ct.tf(h) * G, (kd, kp)
 
@@ -109,12 +115,12 @@ def test_hover_loop_matches_hand_derivation(hover, channel, gains):
     # disk margin as ct.disk_margins computes it
     w = lin.default_omega()
     dm, dgm, dpm = ct.disk_margins(L, w)
-    np.testing.assert_allclose([m.disk_margin, m.disk_gain_margin_db, m.disk_phase_margin_deg],
-                               [dm, dgm, dpm], rtol=1e-9)
+    np.testing.assert_allclose(
+        [m.disk_margin, m.disk_gain_margin_db, m.disk_phase_margin_deg], [dm, dgm, dpm], rtol=1e-9
+    )
     # delay margin: the added delay brings L(j w_gc) exactly onto -1
     ph = np.angle(lin.frequency_response(L, [m.gain_crossover_rad_s])[0, 0, 0])
-    np.testing.assert_allclose(ph - m.gain_crossover_rad_s * m.delay_margin_s, -np.pi,
-                               atol=1e-6)
+    np.testing.assert_allclose(ph - m.gain_crossover_rad_s * m.delay_margin_s, -np.pi, atol=1e-6)
 
 
 def test_baseline_and_proposed_share_one_linearisation(hover):
@@ -127,6 +133,7 @@ def test_baseline_and_proposed_share_one_linearisation(hover):
 
 
 # ------------------------------------------------------------------ trim
+
 
 def test_hover_trim(hover):
     d, op = hover
@@ -192,8 +199,10 @@ def test_fault_state_removes_actuator(fault, removed):
 
 # ------------------------------------------------------------------ linear vs nonlinear
 
-@pytest.mark.parametrize("kind, speed, channel", [("hover", None, "Delta_Z"),
-                                                  ("flight", 1.0, "Delta_M")])
+
+@pytest.mark.parametrize(
+    "kind, speed, channel", [("hover", None, "Delta_Z"), ("flight", 1.0, "Delta_M")]
+)
 def test_linear_matches_nonlinear_for_small_step(kind, speed, channel):
     """A 0.01 N (N m) disturbance step at the operating point: the linearised model and
     the nonlinear diagram agree within 1 % of the peak deviation over 60 s (measured:
@@ -204,9 +213,14 @@ def test_linear_matches_nonlinear_for_small_step(kind, speed, channel):
     T = np.linspace(0.0, 60.0, 601)
     U = np.zeros((6, T.size))
     U[list(d.input_labels).index(channel)] = 0.01
-    nl = ct.input_output_response(d, T, U + op.inputs[:, None], X0=op.states,
-                                  solve_ivp_method="LSODA",
-                                  solve_ivp_kwargs={"rtol": 1e-10, "atol": 1e-13})
+    nl = ct.input_output_response(
+        d,
+        T,
+        U + op.inputs[:, None],
+        X0=op.states,
+        solve_ivp_method="LSODA",
+        solve_ivp_kwargs={"rtol": 1e-10, "atol": 1e-13},
+    )
     li = ct.forced_response(full, T, U)
     for sig in ("z", "theta", "w", "q"):
         k = list(d.output_labels).index(sig)
@@ -219,6 +233,7 @@ def test_linear_matches_nonlinear_for_small_step(kind, speed, channel):
 
 # ------------------------------------------------------------------ loops
 
+
 def test_break_loop_keeps_states_and_adds_input(hover):
     d, _ = hover
     cut = break_loop(d, "u_f")
@@ -230,9 +245,18 @@ def test_default_diagram_unchanged():
     d = closed_loop()
     assert tuple(d.output_labels) == DIAGRAM_OUTPUTS
     assert "X_main" not in d.output_labels
-    assert [b.name for b in d.syslist] == ["reference", "controller", "allocation", "act_f",
-                                           "act_a", "act_y", "actuator_map", "plant",
-                                           "faults", "detector"]
+    assert [b.name for b in d.syslist] == [
+        "reference",
+        "controller",
+        "allocation",
+        "act_f",
+        "act_a",
+        "act_y",
+        "actuator_map",
+        "plant",
+        "faults",
+        "detector",
+    ]
 
 
 def test_mimo_loop(hover):
@@ -264,6 +288,7 @@ def test_describing_function_of_saturation():
 
 # ------------------------------------------------------------------ bad input
 
+
 def test_unknown_loop_lists_valid_ones(hover):
     d, op = hover
     with pytest.raises(SignalError) as exc:
@@ -278,10 +303,13 @@ def test_untrimmable_speed():
         lin.operating_point(d, "flight", 50.0, 3.0)
 
 
-@pytest.mark.parametrize("call", [
-    lambda: lin.analysis_diagram(depth=-5.0),
-    lambda: lin.operating_point(lin.analysis_diagram(), depth=-5.0),
-])
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda: lin.analysis_diagram(depth=-5.0),
+        lambda: lin.operating_point(lin.analysis_diagram(), depth=-5.0),
+    ],
+)
 def test_negative_depth(call):
     with pytest.raises(ParameterError, match="depth"):
         call()
@@ -304,8 +332,15 @@ def test_trim_needs_constant_reference_and_main_thruster():
         lin.operating_point(d, "flight", 20.0, 1.0)
 
 
-@pytest.mark.parametrize("kwargs", [{"kind": "flight"}, {"kind": "flight", "speed": -1.0},
-                                    {"kind": "hover", "speed": 1.0}, {"kind": "cruise"}])
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"kind": "flight"},
+        {"kind": "flight", "speed": -1.0},
+        {"kind": "hover", "speed": 1.0},
+        {"kind": "cruise"},
+    ],
+)
 def test_bad_kind_or_speed(kwargs):
     with pytest.raises(ParameterError):
         lin.analysis_diagram(**kwargs)
@@ -317,9 +352,14 @@ def test_fault_mismatch_with_diagram(hover):
         lin.loop_transfer(d, "tauc_Z", op, fault=1)
 
 
-@pytest.mark.parametrize("kwargs", [{"fault": 1}, {"kind": "flight", "speed": 2.0, "fault": 2},
-                                    {"kind": "flight", "speed": 1.0,
-                                     "surface_authority": "speed_squared"}])
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"fault": 1},
+        {"kind": "flight", "speed": 2.0, "fault": 2},
+        {"kind": "flight", "speed": 1.0, "surface_authority": "speed_squared"},
+    ],
+)
 def test_loop_transfers_equal_one_cut_at_a_time(kwargs):
     d = lin.analysis_diagram(**kwargs)
     op = lin.operating_point(d, kwargs.get("kind", "hover"), 50.0, kwargs.get("speed"))
@@ -332,5 +372,6 @@ def test_loop_transfers_equal_one_cut_at_a_time(kwargs):
 def test_frequency_response_matches_python_control(hover):
     d, op = hover
     L = lin.loop_transfer(d, "tauc_M", op)
-    np.testing.assert_allclose(lin.frequency_response(L, W_CHECK)[0, 0],
-                               np.asarray(L(1j * W_CHECK)).reshape(-1), rtol=1e-9)
+    np.testing.assert_allclose(
+        lin.frequency_response(L, W_CHECK)[0, 0], np.asarray(L(1j * W_CHECK)).reshape(-1), rtol=1e-9
+    )

@@ -23,11 +23,14 @@ def test_settling_time_interpolates_last_exit():
     assert settling_time(t, e, 0.3) == pytest.approx(1.5)
 
 
-@pytest.mark.parametrize("e, expected", [
-    ([0.1, -0.2, 0.0, 0.1], 0.0),       # never outside
-    ([0.0, 0.0, 0.0, 1.0], None),       # outside at the end: never settles
-    ([-1.0, -1.0, 0.0, 0.0], 1.5),      # sign does not matter: 1 + (1 - 0.5) / 1
-])
+@pytest.mark.parametrize(
+    "e, expected",
+    [
+        ([0.1, -0.2, 0.0, 0.1], 0.0),  # never outside
+        ([0.0, 0.0, 0.0, 1.0], None),  # outside at the end: never settles
+        ([-1.0, -1.0, 0.0, 0.0], 1.5),  # sign does not matter: 1 + (1 - 0.5) / 1
+    ],
+)
 def test_settling_time_cases(e, expected):
     t = [0.0, 1.0, 2.0, 3.0]
     got = settling_time(t, e, 0.5)
@@ -55,7 +58,7 @@ def test_peak_window_open_and_closed():
 def test_paper_metrics_on_synthetic_response():
     t = np.linspace(0, 100, 1001)
     z_d = np.full_like(t, 50.0)
-    z = 50.0 - 10.0 * np.exp(-t / 10)          # depth error -10 exp(-t/10)
+    z = 50.0 - 10.0 * np.exp(-t / 10)  # depth error -10 exp(-t/10)
     theta = np.radians(np.where(t < 40, 2.0 * np.exp(-t), -4.0 * np.exp(-(t - 40))))
     r = _Resp(t, z=z, z_d=z_d, theta=theta, theta_d=0 * t)
     m = paper_metrics(r, fault_time=40.0)

@@ -84,8 +84,9 @@ def test_damping_is_table_2_form():
     # D(nu) = diag(d_l) + diag(d_q * |nu|), evaluated at a nu with mixed signs
     v = paper_vehicle()
     nu = np.array([1.0, -2.0, 0.5, -0.1, 0.2, 0.0])
-    expected = np.diag(np.array(TABLE2_VEHICLE["D_lin"]) +
-                       np.array(TABLE2_VEHICLE["D_quad"]) * np.abs(nu))
+    expected = np.diag(
+        np.array(TABLE2_VEHICLE["D_lin"]) + np.array(TABLE2_VEHICLE["D_quad"]) * np.abs(nu)
+    )
     np.testing.assert_allclose(v.damping(nu), expected, rtol=1e-15, atol=0)
 
 
@@ -124,8 +125,9 @@ BAD_VEHICLES = [
 ]
 
 
-@pytest.mark.parametrize("change, field, value", BAD_VEHICLES,
-                         ids=[f"{f}={v}" for _, f, v in BAD_VEHICLES])
+@pytest.mark.parametrize(
+    "change, field, value", BAD_VEHICLES, ids=[f"{f}={v}" for _, f, v in BAD_VEHICLES]
+)
 def test_bad_vehicle_raises_naming_field_and_value(change, field, value):
     with pytest.raises(ParameterError) as info:
         paper_vehicle().replace(**change)
@@ -170,8 +172,9 @@ BAD_GAINS = [
 ]
 
 
-@pytest.mark.parametrize("change, field, value", BAD_GAINS,
-                         ids=[f"{f}={v}" for _, f, v in BAD_GAINS])
+@pytest.mark.parametrize(
+    "change, field, value", BAD_GAINS, ids=[f"{f}={v}" for _, f, v in BAD_GAINS]
+)
 def test_bad_gains_raise_naming_field_and_value(change, field, value):
     with pytest.raises(ParameterError) as info:
         paper_gains().replace(**change)
@@ -190,16 +193,24 @@ def test_parameter_error_is_a_value_error():
 def test_valid_gain_changes_are_accepted(change):
     # Control case for the table above: valid values go through replace() unchanged.
     g = paper_gains().replace(**change)
-    (field, value), = change.items()
+    ((field, value),) = change.items()
     assert getattr(g, field) == value
 
 
 # ------------------------------------------------------------------ immutability --
-@pytest.mark.parametrize("make, field", [
-    (paper_vehicle, "M"), (paper_vehicle, "D_lin"), (paper_vehicle, "D_quad"),
-    (paper_vehicle, "r_bg"), (paper_vehicle, "r_bb"),
-    (paper_gains, "Kp"), (paper_gains, "Lambda"), (paper_gains, "Kd"),
-])
+@pytest.mark.parametrize(
+    "make, field",
+    [
+        (paper_vehicle, "M"),
+        (paper_vehicle, "D_lin"),
+        (paper_vehicle, "D_quad"),
+        (paper_vehicle, "r_bg"),
+        (paper_vehicle, "r_bb"),
+        (paper_gains, "Kp"),
+        (paper_gains, "Lambda"),
+        (paper_gains, "Kd"),
+    ],
+)
 def test_arrays_are_read_only(make, field):
     a = getattr(make(), field)
     assert not a.flags.writeable

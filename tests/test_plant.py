@@ -13,10 +13,10 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from auvblocks.model import gnc
-from auvblocks.exceptions import ParameterError
-from auvblocks.model.params import paper_vehicle
 from auvblocks.blocks.plant import fossen_plant, fossen_rhs
+from auvblocks.exceptions import ParameterError
+from auvblocks.model import gnc
+from auvblocks.model.params import paper_vehicle
 from auvblocks.model.signals import DELTA, ETA, NU, TAU
 
 V = paper_vehicle()
@@ -65,8 +65,10 @@ def test_damping_balance_is_an_equilibrium_of_nu(nu, att):
     np.testing.assert_allclose(dx[:6], gnc.J(eta) @ nu, rtol=1e-13, atol=1e-13)
 
 
-@given(st.lists(st.floats(-100, 100, allow_nan=False), min_size=6, max_size=6),
-       st.lists(angle, min_size=3, max_size=3))
+@given(
+    st.lists(st.floats(-100, 100, allow_nan=False), min_size=6, max_size=6),
+    st.lists(angle, min_size=3, max_size=3),
+)
 def test_disturbance_enters_through_J_transpose(Delta, att):
     # At rest, tau = -J^T Delta cancels the inertial disturbance exactly (Eq. 1).
     Delta = np.array(Delta)
@@ -100,12 +102,15 @@ def test_coriolis_option_changes_the_dynamics():
     assert np.max(np.abs(b - a)) > 1e-3
 
 
-@pytest.mark.parametrize("W, B, r_bg, expected_force", [
-    # neutral and centred: restoring forces vanish, same as "zero"
-    (1000.0, 1000.0, (0, 0, 0), np.zeros(6)),
-    # 20 N heavy, level: net force +20 N down (g_Z = -(W - B) moves to the right side)
-    (1020.0, 1000.0, (0, 0, 0), np.array([0, 0, 20.0, 0, 0, 0])),
-])
+@pytest.mark.parametrize(
+    "W, B, r_bg, expected_force",
+    [
+        # neutral and centred: restoring forces vanish, same as "zero"
+        (1000.0, 1000.0, (0, 0, 0), np.zeros(6)),
+        # 20 N heavy, level: net force +20 N down (g_Z = -(W - B) moves to the right side)
+        (1020.0, 1000.0, (0, 0, 0), np.array([0, 0, 20.0, 0, 0, 0])),
+    ],
+)
 def test_restoring_option_at_rest(W, B, r_bg, expected_force):
     v = V.replace(W=W, B=B, r_bg=r_bg)
     dx = fossen_plant(v, restoring="gvect").dynamics(0.0, _x(), np.zeros(12))
@@ -118,8 +123,7 @@ def test_restoring_pitch_moment_is_righting():
     v = V.replace(W=1000.0, B=1000.0, r_bg=(0, 0, 0.1))
     eta = np.r_[0, 0, 0, 0, np.pi / 6, 0]
     dx = fossen_plant(v, restoring="gvect").dynamics(0.0, _x(eta), np.zeros(12))
-    np.testing.assert_allclose(dx[6:], np.linalg.inv(v.M) @ [0, 0, 0, 0, -50.0, 0],
-                               atol=TOL)
+    np.testing.assert_allclose(dx[6:], np.linalg.inv(v.M) @ [0, 0, 0, 0, -50.0, 0], atol=TOL)
 
 
 def test_outputs_are_the_states():
@@ -150,10 +154,13 @@ def test_fossen_rhs_with_and_without_precomputed_inverse_agree():
         np.testing.assert_allclose(p, q, rtol=1e-12, atol=1e-12)
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    ({"coriolis": "full"}, "coriolis"),
-    ({"restoring": "on"}, "restoring"),
-])
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"coriolis": "full"}, "coriolis"),
+        ({"restoring": "on"}, "restoring"),
+    ],
+)
 def test_unknown_options_raise(kwargs, match):
     with pytest.raises(ParameterError, match=match):
         fossen_plant(V, **kwargs)

@@ -32,8 +32,9 @@ def test_figures_6_to_11(short_runs):
         axes = fig.get_axes()
         assert len(axes) == (2 if kind == "errors" else 3)
         for ax in axes:
-            assert [ln.get_label() for ln in ax.get_lines() if not ln.get_label().startswith("_")
-                    ] == list(names)
+            assert [
+                ln.get_label() for ln in ax.get_lines() if not ln.get_label().startswith("_")
+            ] == list(names)
         plt.close(fig)
 
 

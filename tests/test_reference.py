@@ -11,7 +11,6 @@ import math
 import numpy as np
 import pytest
 
-from auvblocks.exceptions import ParameterError
 from auvblocks.blocks.reference import (
     MinimumJerkReference,
     RampReference,
@@ -20,25 +19,29 @@ from auvblocks.blocks.reference import (
     reference_block,
     smooth_reference,
 )
+from auvblocks.exceptions import ParameterError
 from auvblocks.model.signals import ETA_D, ETA_D_DDOT, ETA_D_DOT
 
-RAMP = ramp_reference()            # 50 m in 5 s, 0.01 s pulses
+RAMP = ramp_reference()  # 50 m in 5 s, 0.01 s pulses
 NO_CORNERS = ramp_reference(corner="none")
-SMOOTH = smooth_reference()        # minimum jerk, 50 m in 5 s
+SMOOTH = smooth_reference()  # minimum jerk, 50 m in 5 s
 
 
-@pytest.mark.parametrize("t, z, zd, zdd", [
-    (-1.0, 0.0, 0.0, 0.0),         # before the start: at rest
-    (0.0, 0.0, 10.0, 1000.0),      # first pulse: +10 m/s over 0.01 s
-    (0.005, 0.05, 10.0, 1000.0),
-    (0.01, 0.1, 10.0, 0.0),        # pulse ends at t = w
-    (2.5, 25.0, 10.0, 0.0),        # z_d = 10 t on the ramp
-    (4.999, 49.99, 10.0, 0.0),
-    (5.0, 50.0, 0.0, -1000.0),     # second pulse starts at the corner
-    (5.009, 50.0, 0.0, -1000.0),
-    (5.01, 50.0, 0.0, 0.0),
-    (100.0, 50.0, 0.0, 0.0),       # hold
-])
+@pytest.mark.parametrize(
+    "t, z, zd, zdd",
+    [
+        (-1.0, 0.0, 0.0, 0.0),  # before the start: at rest
+        (0.0, 0.0, 10.0, 1000.0),  # first pulse: +10 m/s over 0.01 s
+        (0.005, 0.05, 10.0, 1000.0),
+        (0.01, 0.1, 10.0, 0.0),  # pulse ends at t = w
+        (2.5, 25.0, 10.0, 0.0),  # z_d = 10 t on the ramp
+        (4.999, 49.99, 10.0, 0.0),
+        (5.0, 50.0, 0.0, -1000.0),  # second pulse starts at the corner
+        (5.009, 50.0, 0.0, -1000.0),
+        (5.01, 50.0, 0.0, 0.0),
+        (100.0, 50.0, 0.0, 0.0),  # hold
+    ],
+)
 def test_ramp_values(t, z, zd, zdd):
     got = RAMP.heave(t)
     # 10 t is exact to a few ulp; the pulse height 10/0.01 likewise
@@ -58,11 +61,14 @@ def test_ramp_rate_is_the_derivative_of_position(t):
     assert (z[0] - z[1]) / (2 * h) == pytest.approx(RAMP.heave(t)[1], rel=1e-9, abs=1e-9)
 
 
-@pytest.mark.parametrize("a, b, area", [
-    (0.0, 0.01, 10.0),    # the first pulse carries the +10 m/s step
-    (5.0, 5.01, -10.0),   # the second the -10 m/s step
-    (0.0, 6.0, 0.0),      # net: rest to rest
-])
+@pytest.mark.parametrize(
+    "a, b, area",
+    [
+        (0.0, 0.01, 10.0),  # the first pulse carries the +10 m/s step
+        (5.0, 5.01, -10.0),  # the second the -10 m/s step
+        (0.0, 6.0, 0.0),  # net: rest to rest
+    ],
+)
 def test_corner_pulses_carry_the_rate_steps(a, b, area):
     # Midpoint rule on 1e4 panels, aligned with the pulse edges: exact for a rectangle
     # up to round-off in the sum (~1e-10).
@@ -137,16 +143,19 @@ def test_reference_block_rejects_a_non_trajectory():
         reference_block(lambda t: np.zeros(18))
 
 
-@pytest.mark.parametrize("make, match", [
-    (lambda: RampReference(depth=0.0), "depth"),
-    (lambda: RampReference(depth=math.nan), "depth"),
-    (lambda: RampReference(ramp_time=-5.0), "ramp_time"),
-    (lambda: RampReference(corner="impulse"), "corner"),
-    (lambda: RampReference(pulse_width=0.0), "pulse_width"),
-    (lambda: RampReference(pulse_width=3.0), "pulse_width"),  # > ramp_time / 2
-    (lambda: MinimumJerkReference(duration=0.0), "duration"),
-    (lambda: MinimumJerkReference(depth=-50.0), "depth"),
-])
+@pytest.mark.parametrize(
+    "make, match",
+    [
+        (lambda: RampReference(depth=0.0), "depth"),
+        (lambda: RampReference(depth=math.nan), "depth"),
+        (lambda: RampReference(ramp_time=-5.0), "ramp_time"),
+        (lambda: RampReference(corner="impulse"), "corner"),
+        (lambda: RampReference(pulse_width=0.0), "pulse_width"),
+        (lambda: RampReference(pulse_width=3.0), "pulse_width"),  # > ramp_time / 2
+        (lambda: MinimumJerkReference(duration=0.0), "duration"),
+        (lambda: MinimumJerkReference(depth=-50.0), "depth"),
+    ],
+)
 def test_bad_reference_parameters_raise(make, match):
     with pytest.raises(ParameterError, match=match):
         make()

@@ -13,8 +13,9 @@ from auvblocks.report.margins import JSON_KEYS, LIMITATIONS, margin_report
 
 @pytest.fixture(scope="module")
 def report():
-    return margin_report(speeds=(0.0, 1.0), faults=(0, 1),
-                         loops=("tauc_Z", "tauc_M", "u_a", "tauc_Z,tauc_M"))
+    return margin_report(
+        speeds=(0.0, 1.0), faults=(0, 1), loops=("tauc_Z", "tauc_M", "u_a", "tauc_Z,tauc_M")
+    )
 
 
 def test_rows_cover_the_matrix(report):
@@ -56,10 +57,31 @@ def test_markdown_and_html(report):
 
 def test_cli_writes_report(tmp_path):
     out = tmp_path / "m"
-    assert cli.main(["margins", "--speed", "0", "--speed", "1.0", "--fault", "0",
-                     "--controller", "baseline", "--out", str(out)]) == 0
-    for name in ("margins.md", "margins.html", "margins.json", "bode_hover.png",
-                 "nyquist_flight_1_ms.png"):
+    assert (
+        cli.main(
+            [
+                "margins",
+                "--speed",
+                "0",
+                "--speed",
+                "1.0",
+                "--fault",
+                "0",
+                "--controller",
+                "baseline",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    for name in (
+        "margins.md",
+        "margins.html",
+        "margins.json",
+        "bode_hover.png",
+        "nyquist_flight_1_ms.png",
+    ):
         assert (out / name).is_file(), name
     rows = json.loads((out / "margins.json").read_text())
     assert {r["speed"] for r in rows} == {0.0, 1.0}
@@ -78,10 +100,15 @@ def test_describing_function_look():
     """The front-thruster loop at 2 m/s with the aft thruster failed is conditionally stable
     (negative gain margin), so its 50 N saturation has a harmonic balance (202 N, 0.024 rad/s
     measured)."""
-    r = margin_report(speeds=(2.0,), faults=(1,), controllers=("baseline",), loops=("u_f",),
-                      describing_function=True)
+    r = margin_report(
+        speeds=(2.0,),
+        faults=(1,),
+        controllers=("baseline",),
+        loops=("u_f",),
+        describing_function=True,
+    )
     assert r.row("flight", 1, "u_f").margins.gain_margin_db < 0
     (cycle,) = r.limit_cycles
-    (a, w), = cycle["intersections"]
+    ((a, w),) = cycle["intersections"]
     assert 100 < a < 400 and 0.01 < w < 0.05
     assert "Describing-function look" in r.to_markdown()

@@ -13,19 +13,34 @@ import json
 import numpy as np
 import pytest
 
+from auvblocks.report.reproduce import format_tables, reproduce, run_scenarios
 from auvblocks.sim.metrics import signal
-from auvblocks.report.reproduce import PAPER_TABLES, format_tables, reproduce, run_scenarios
 
 # independent implementation, filter-then-saturate (EQUATIONS.md); None = never settles
 INDEPENDENT = {
-    "baseline_none": dict(depth_settling_s=220.1, depth_rms_m=16.7, pitch_pre_fault_peak_deg=11.9,
-                          pitch_settling_s=36.1, pitch_rms_deg=2.3),
-    "baseline_aft": dict(depth_settling_s=279.2, depth_rms_m=17.3, pitch_pre_fault_peak_deg=11.9,
-                         pitch_post_fault_peak_deg=16.9, pitch_settling_s=192.5,
-                         pitch_rms_deg=5.6),
-    "baseline_surface": dict(depth_settling_s=210.9, depth_rms_m=17.5,
-                             pitch_pre_fault_peak_deg=11.9, pitch_post_fault_peak_deg=30.3,
-                             pitch_settling_s=None, pitch_rms_deg=28.6),
+    "baseline_none": dict(
+        depth_settling_s=220.1,
+        depth_rms_m=16.7,
+        pitch_pre_fault_peak_deg=11.9,
+        pitch_settling_s=36.1,
+        pitch_rms_deg=2.3,
+    ),
+    "baseline_aft": dict(
+        depth_settling_s=279.2,
+        depth_rms_m=17.3,
+        pitch_pre_fault_peak_deg=11.9,
+        pitch_post_fault_peak_deg=16.9,
+        pitch_settling_s=192.5,
+        pitch_rms_deg=5.6,
+    ),
+    "baseline_surface": dict(
+        depth_settling_s=210.9,
+        depth_rms_m=17.5,
+        pitch_pre_fault_peak_deg=11.9,
+        pitch_post_fault_peak_deg=30.3,
+        pitch_settling_s=None,
+        pitch_rms_deg=28.6,
+    ),
     # proposed controller: only its depth metrics are held to the independent values
     "proposed_aft": dict(depth_settling_s=224.7, depth_rms_m=17.3),
     "proposed_surface": dict(depth_settling_s=221.7, depth_rms_m=17.1),
@@ -53,8 +68,7 @@ def paper_runs():
 def test_metrics_match_independent_implementation(paper_runs, name):
     _, metrics, _ = paper_runs
     ours = metrics[name].as_dict()
-    bad = {k: (ours[k], ref) for k, ref in INDEPENDENT[name].items()
-           if not _close(k, ours[k], ref)}
+    bad = {k: (ours[k], ref) for k, ref in INDEPENDENT[name].items() if not _close(k, ours[k], ref)}
     assert not bad, f"{name}: (ours, independent) outside tolerance: {bad}"
 
 
@@ -98,9 +112,9 @@ def test_two_humps_in_baseline_pitch_error(paper_runs):
 @pytest.mark.slow
 def test_fault_outcomes(paper_runs):
     _, metrics, _ = paper_runs
-    assert metrics["baseline_surface"].pitch_settling_s is None   # never settles
+    assert metrics["baseline_surface"].pitch_settling_s is None  # never settles
     assert metrics["baseline_aft"].pitch_settling_s is not None
-    for name in ("proposed_aft", "proposed_surface"):              # settles after both faults
+    for name in ("proposed_aft", "proposed_surface"):  # settles after both faults
         m = metrics[name]
         assert m.pitch_settling_s is not None
         fault_time = 50.0 if name.endswith("aft") else 25.0
@@ -112,21 +126,33 @@ def test_tables_print_paper_values_and_differences(paper_runs):
     _, metrics, _ = paper_runs
     text = format_tables(metrics, "filter_then_saturate")
     assert "Table 3" in text and "Table 4" in text
-    assert "279.8" in text and "35.5" in text   # paper values are shown beside ours
+    assert "279.8" in text and "35.5" in text  # paper values are shown beside ours
     ours = f"{metrics['baseline_aft'].depth_settling_s:.1f}"
     assert ours in text
 
 
 def test_reproduce_writes_metrics_json(tmp_path, monkeypatch):
     """The JSON layout of the issue, on a short horizon so it is quick."""
-    doc = reproduce(tmp_path, readings=("filter_then_saturate",), figures=False, verbose=False,
-                    duration=60.0)
+    doc = reproduce(
+        tmp_path, readings=("filter_then_saturate",), figures=False, verbose=False, duration=60.0
+    )
     data = json.loads((tmp_path / "metrics.json").read_text())
     assert data == json.loads(json.dumps(doc))
-    assert set(data["scenarios"]) == {"baseline_none", "baseline_aft", "baseline_surface",
-                                      "proposed_aft", "proposed_surface"}
-    keys = {"depth_settling_s", "depth_rms_m", "pitch_pre_fault_peak_deg",
-            "pitch_post_fault_peak_deg", "pitch_settling_s", "pitch_rms_deg"}
+    assert set(data["scenarios"]) == {
+        "baseline_none",
+        "baseline_aft",
+        "baseline_surface",
+        "proposed_aft",
+        "proposed_surface",
+    }
+    keys = {
+        "depth_settling_s",
+        "depth_rms_m",
+        "pitch_pre_fault_peak_deg",
+        "pitch_post_fault_peak_deg",
+        "pitch_settling_s",
+        "pitch_rms_deg",
+    }
     for row in data["scenarios"].values():
         assert set(row) == keys
     assert data["scenarios"]["baseline_none"]["pitch_post_fault_peak_deg"] is None

@@ -30,8 +30,8 @@ BAD_SCENARIOS = [
     ({"fault": "aft", "fault_time": -1.0}, "fault_time", "-1.0"),
     ({"fault": None, "fault_time": -0.5}, "fault_time", "-0.5"),
     ({"fault": "aft", "fault_time": math.nan}, "fault_time", "nan"),
-    ({"fault": "aft", "fault_time": 300.0}, "fault_time", "300.0"),       # at the horizon
-    ({"fault": "surface", "fault_time": 400.0}, "fault_time", "400.0"),   # after it
+    ({"fault": "aft", "fault_time": 300.0}, "fault_time", "300.0"),  # at the horizon
+    ({"fault": "surface", "fault_time": 400.0}, "fault_time", "400.0"),  # after it
     ({"fault": "aft", "fault_time": 20.0, "duration": 10.0}, "fault_time", "20.0"),
     ({"actuator_model": "filter-then-saturate"}, "actuator_model", "filter-then-saturate"),
     ({"actuator_model": "ideal"}, "actuator_model", "ideal"),
@@ -46,8 +46,9 @@ BAD_SCENARIOS = [
 ]
 
 
-@pytest.mark.parametrize("fields, name, value", BAD_SCENARIOS,
-                         ids=[f"{n}={v}" for _, n, v in BAD_SCENARIOS])
+@pytest.mark.parametrize(
+    "fields, name, value", BAD_SCENARIOS, ids=[f"{n}={v}" for _, n, v in BAD_SCENARIOS]
+)
 def test_bad_scenario_raises_naming_the_field(fields, name, value):
     with pytest.raises(ParameterError) as info:
         Scenario(**fields)
@@ -55,26 +56,33 @@ def test_bad_scenario_raises_naming_the_field(fields, name, value):
     assert name in msg and value in msg
 
 
-@pytest.mark.parametrize("make_gains, name", [
-    (_nan_in("Kp", 4), "Gains.Kp"),
-    (_nan_in("Kd", 2), "Gains.Kd"),
-    (_nan_in("Lambda", 4), "Gains.Lambda"),
-    (_nan_in("gamma"), "Gains.gamma"),
-    (_nan_in("k_y"), "Gains.k_y"),
-    (_nan_in("lam"), "Gains.lam"),
-], ids=lambda v: v if isinstance(v, str) else "")
+@pytest.mark.parametrize(
+    "make_gains, name",
+    [
+        (_nan_in("Kp", 4), "Gains.Kp"),
+        (_nan_in("Kd", 2), "Gains.Kd"),
+        (_nan_in("Lambda", 4), "Gains.Lambda"),
+        (_nan_in("gamma"), "Gains.gamma"),
+        (_nan_in("k_y"), "Gains.k_y"),
+        (_nan_in("lam"), "Gains.lam"),
+    ],
+    ids=lambda v: v if isinstance(v, str) else "",
+)
 def test_nan_in_a_gain_raises_before_any_simulation(make_gains, name):
     # The gains are validated when made, so no Scenario can hold a NaN gain.
     with pytest.raises(ParameterError, match=rf"{name}.*nan"):
         Scenario(controller="proposed", gains=make_gains())
 
 
-@pytest.mark.parametrize("fields", [
-    {"fault": "aft", "fault_time": 299.9},
-    {"fault": "surface", "fault_time": 0.0},
-    {"fault": None, "fault_time": 0.0},
-    {"controller": "proposed", "actuator_model": "saturate_then_filter"},
-])
+@pytest.mark.parametrize(
+    "fields",
+    [
+        {"fault": "aft", "fault_time": 299.9},
+        {"fault": "surface", "fault_time": 0.0},
+        {"fault": None, "fault_time": 0.0},
+        {"controller": "proposed", "actuator_model": "saturate_then_filter"},
+    ],
+)
 def test_valid_scenarios_are_accepted(fields):
     # Control case for the tables above: the boundary values that are allowed.
     sc = Scenario(**fields)
@@ -97,8 +105,12 @@ def test_paper_scenarios(model):
     assert list(scenarios) == list(PAPER)
     for key, (controller, fault, fault_time) in PAPER.items():
         sc = scenarios[key]
-        assert (sc.controller, sc.fault, sc.name, sc.actuator_model) == \
-            (controller, fault, key, model)
+        assert (sc.controller, sc.fault, sc.name, sc.actuator_model) == (
+            controller,
+            fault,
+            key,
+            model,
+        )
         if fault is not None:
             assert sc.fault_time == fault_time
         assert sc.duration == 300.0  # the horizon that reproduces the paper's RMS
@@ -116,11 +128,11 @@ def test_paper_scenarios_pass_fields_through_and_validate():
 # A short window around a fault at 0.5 s, sampled every 0.1 ms, at tight tolerances so
 # that solver noise (~1e-16 rad here, measured) is far below the deviation threshold.
 TIGHT = SolverOptions(rtol=1e-10, atol=1e-12)
-DT = 1e-4            # [s] output sampling
-T_FAULT = 0.5        # [s]
-SHIFT = 1e-3         # [s] the fault is moved by 1 ms
-HORIZON = 0.56       # [s]
-TINY = 1e-9          # [rad] "first deviation" threshold: 1e7 x the pre-fault noise
+DT = 1e-4  # [s] output sampling
+T_FAULT = 0.5  # [s]
+SHIFT = 1e-3  # [s] the fault is moved by 1 ms
+HORIZON = 0.56  # [s]
+TINY = 1e-9  # [rad] "first deviation" threshold: 1e7 x the pre-fault noise
 
 
 def _theta(resp):
@@ -137,21 +149,30 @@ def _first_deviation(resp, reference):
 
 @pytest.fixture(scope="module")
 def unfaulted():
-    return {c: simulate(Scenario(controller=c, duration=HORIZON, dt=DT, solver=TIGHT))
-            for c in ("baseline", "proposed")}
+    return {
+        c: simulate(Scenario(controller=c, duration=HORIZON, dt=DT, solver=TIGHT))
+        for c in ("baseline", "proposed")
+    }
 
 
 CASES = [(c, f) for c in ("baseline", "proposed") for f in ("aft", "surface")]
 
 
 @pytest.mark.parametrize("controller, fault", CASES, ids=[f"{c}-{f}" for c, f in CASES])
-def test_moving_the_fault_by_1ms_moves_the_first_deviation_by_1ms(unfaulted, controller,
-                                                                 fault):
+def test_moving_the_fault_by_1ms_moves_the_first_deviation_by_1ms(unfaulted, controller, fault):
     ref = unfaulted[controller]
     onset = []
     for tf in (T_FAULT, T_FAULT + SHIFT):
-        resp = simulate(Scenario(controller=controller, fault=fault, fault_time=tf,
-                                 duration=HORIZON, dt=DT, solver=TIGHT))
+        resp = simulate(
+            Scenario(
+                controller=controller,
+                fault=fault,
+                fault_time=tf,
+                duration=HORIZON,
+                dt=DT,
+                solver=TIGHT,
+            )
+        )
         t_dev = _first_deviation(resp, ref)
         # causality: nothing deviates before the fault, and the deviation shows within
         # 2 ms (measured: 0.06 ms for the aft thruster, 0.34 ms for the surface)
@@ -174,8 +195,16 @@ def test_response_signals_and_units(unfaulted):
 
 @pytest.fixture(scope="module")
 def surface_at_onset():
-    resp = simulate(Scenario(controller="proposed", fault="surface", fault_time=T_FAULT,
-                             duration=HORIZON, dt=DT, solver=TIGHT))
+    resp = simulate(
+        Scenario(
+            controller="proposed",
+            fault="surface",
+            fault_time=T_FAULT,
+            duration=HORIZON,
+            dt=DT,
+            solver=TIGHT,
+        )
+    )
     labels = list(resp.output_labels)
     at = np.flatnonzero(resp.t == T_FAULT)
     return resp, at, {n: resp.outputs[labels.index(n)] for n in ("delta", "M_y", "health_y")}
@@ -199,8 +228,11 @@ def test_fault_onset_earlier_sample_is_still_healthy(surface_at_onset):
     assert y["M_y"][at[0]] != 0.0
 
 
-SAT_CASES = [(c, m) for c in ("baseline", "proposed")
-             for m in ("filter_then_saturate", "saturate_then_filter")]
+SAT_CASES = [
+    (c, m)
+    for c in ("baseline", "proposed")
+    for m in ("filter_then_saturate", "saturate_then_filter")
+]
 
 
 @pytest.mark.parametrize("controller, model", SAT_CASES, ids=[f"{c}-{m}" for c, m in SAT_CASES])
@@ -210,11 +242,9 @@ def test_closed_loop_outputs_stay_within_limits(controller, model):
     # clips exactly; "saturate, then filter" filters a clipped command with a lag whose
     # impulse response is positive, so it is bounded too -- up to the solver's error
     # (rtol 1e-6 of 50 N = 5e-5 N), hence the 1e-4 N margin.
-    resp = simulate(Scenario(controller=controller, actuator_model=model, duration=1.0,
-                             dt=1e-3))
+    resp = simulate(Scenario(controller=controller, actuator_model=model, duration=1.0, dt=1e-3))
     labels = list(resp.output_labels)
-    y = {n: np.asarray(resp.outputs[labels.index(n)]) for n in
-         ("u_f", "u_a", "F_f", "F_a", "M_y")}
+    y = {n: np.asarray(resp.outputs[labels.index(n)]) for n in ("u_f", "u_a", "F_f", "F_a", "M_y")}
     margin = 0.0 if model == "filter_then_saturate" else 1e-4
     assert np.max(np.abs(y["F_f"])) <= 50.0 + margin
     assert np.max(np.abs(y["F_a"])) <= 50.0 + margin

@@ -29,8 +29,9 @@ def _few_cases():
 
 
 def test_grid_is_the_full_product_in_order():
-    cases = sw.grid(fault=["aft", "surface"], fault_time=[25.0, 50.0],
-                    controller=["baseline", "proposed"])
+    cases = sw.grid(
+        fault=["aft", "surface"], fault_time=[25.0, 50.0], controller=["baseline", "proposed"]
+    )
     assert len(cases) == 8
     assert cases[0] == {"fault": "aft", "fault_time": 25.0, "controller": "baseline"}
     assert cases[-1] == {"fault": "surface", "fault_time": 50.0, "controller": "proposed"}
@@ -49,8 +50,9 @@ def test_grid_accepts_dotted_and_double_underscore_names():
 
 
 def test_scale_factors_multiply_the_table_2_values():
-    sc = sw.build_scenario({"vehicle.M.scale": 1.1, "gains.Kp.scale": 0.5,
-                            "vehicle.thruster_tf.scale": 2.0})
+    sc = sw.build_scenario(
+        {"vehicle.M.scale": 1.1, "gains.Kp.scale": 0.5, "vehicle.thruster_tf.scale": 2.0}
+    )
     np.testing.assert_allclose(sc.vehicle.M, 1.1 * paper_vehicle().M)
     np.testing.assert_allclose(sc.gains.Kp, 0.5 * paper_gains().Kp)
     assert sc.vehicle.thruster_tf == pytest.approx((0.6, 0.025))
@@ -62,12 +64,9 @@ def test_solver_options_are_parameters():
 
 
 def test_monte_carlo_is_seeded_paired_and_bounded():
-    a = sw.monte_carlo(5, seed=3, controller=["baseline", "proposed"], fault="aft",
-                       fault_time=50.0)
-    b = sw.monte_carlo(5, seed=3, controller=["baseline", "proposed"], fault="aft",
-                       fault_time=50.0)
-    c = sw.monte_carlo(5, seed=4, controller=["baseline", "proposed"], fault="aft",
-                       fault_time=50.0)
+    a = sw.monte_carlo(5, seed=3, controller=["baseline", "proposed"], fault="aft", fault_time=50.0)
+    b = sw.monte_carlo(5, seed=3, controller=["baseline", "proposed"], fault="aft", fault_time=50.0)
+    c = sw.monte_carlo(5, seed=4, controller=["baseline", "proposed"], fault="aft", fault_time=50.0)
     assert a == b and a != c
     assert len(a) == 10
     # both controllers see the same vehicle in each sample
@@ -81,12 +80,15 @@ def test_monte_carlo_zero_samples_is_an_empty_campaign():
     assert sw.monte_carlo(0) == []
 
 
-@pytest.mark.parametrize("spec, expected", [
-    ("10:150:10", [10.0 * k for k in range(1, 16)]),
-    ("25,50", [25.0, 50.0]),
-    ("40", [40.0]),
-    ("0.1:0.3:0.1", [0.1, 0.2, 0.3]),
-])
+@pytest.mark.parametrize(
+    "spec, expected",
+    [
+        ("10:150:10", [10.0 * k for k in range(1, 16)]),
+        ("25,50", [25.0, 50.0]),
+        ("40", [40.0]),
+        ("0.1:0.3:0.1", [0.1, 0.2, 0.3]),
+    ],
+)
 def test_parse_range(spec, expected):
     assert sw.parse_range(spec) == pytest.approx(expected)
 
@@ -94,30 +96,36 @@ def test_parse_range(spec, expected):
 # ------------------------------------------------------------------ bad input
 
 
-@pytest.mark.parametrize("spec, match", [
-    ("10:150", "three numbers"),
-    ("10:150:0", "step must be > 0"),
-    ("150:10:10", "before start"),
-    ("10:abc:10", "'abc' is not a number"),
-    ("", "empty"),
-])
+@pytest.mark.parametrize(
+    "spec, match",
+    [
+        ("10:150", "three numbers"),
+        ("10:150:0", "step must be > 0"),
+        ("150:10:10", "before start"),
+        ("10:abc:10", "'abc' is not a number"),
+        ("", "empty"),
+    ],
+)
 def test_malformed_range_is_refused(spec, match):
     with pytest.raises(ParameterError, match=match):
         sw.parse_range(spec, "--fault-time")
 
 
-@pytest.mark.parametrize("call, match", [
-    (lambda: sw.grid(fault_tme=[1.0]), "unknown parameter 'fault_tme'.*fault_time"),
-    (lambda: sw.grid({"vehicle.Flim": [1.0]}), "unknown parameter 'vehicle.Flim'"),
-    (lambda: sw.grid(fault="aft", fault_time=400.0), "fault_time must be before"),
-    (lambda: sw.grid(controller=[]), "at least one value"),
-    (lambda: sw.grid({"vehicle.F_lim": [-1.0]}), "Vehicle.F_lim must be > 0"),
-    (lambda: sw.monte_carlo(-1), "n must be >= 0, got -1"),
-    (lambda: sw.monte_carlo(2.5), "must be an integer"),
-    (lambda: sw.monte_carlo(2, spread=1.5), "spread must be in"),
-    (lambda: sw.monte_carlo(2, uncertain=["vehicle.Mass"]), "'vehicle.Mass'"),
-    (lambda: sw.sweep([{"controler": "baseline"}]), "unknown parameter 'controler'"),
-])
+@pytest.mark.parametrize(
+    "call, match",
+    [
+        (lambda: sw.grid(fault_tme=[1.0]), "unknown parameter 'fault_tme'.*fault_time"),
+        (lambda: sw.grid({"vehicle.Flim": [1.0]}), "unknown parameter 'vehicle.Flim'"),
+        (lambda: sw.grid(fault="aft", fault_time=400.0), "fault_time must be before"),
+        (lambda: sw.grid(controller=[]), "at least one value"),
+        (lambda: sw.grid({"vehicle.F_lim": [-1.0]}), "Vehicle.F_lim must be > 0"),
+        (lambda: sw.monte_carlo(-1), "n must be >= 0, got -1"),
+        (lambda: sw.monte_carlo(2.5), "must be an integer"),
+        (lambda: sw.monte_carlo(2, spread=1.5), "spread must be in"),
+        (lambda: sw.monte_carlo(2, uncertain=["vehicle.Mass"]), "'vehicle.Mass'"),
+        (lambda: sw.sweep([{"controler": "baseline"}]), "unknown parameter 'controler'"),
+    ],
+)
 def test_bad_input_is_refused_before_any_work(call, match):
     with pytest.raises(ParameterError, match=match):
         call()
@@ -170,9 +178,12 @@ def test_local_processes_and_dask_give_the_same_dataframe(tmp_path):
     local = sw.sweep(cases, progress=False, max_workers=2)
     assert list(local["status"]) == ["ok"] * len(cases)
     assert list(local.columns[:4]) == ["controller", "fault", "duration", "fault_time"]
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as cluster, \
-            distributed.Client(cluster) as client:
+    with (
+        distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):
         remote = sw.sweep(cases, client.get_executor(), progress=False, chunksize=1)
     pd.testing.assert_frame_equal(local.drop(columns=RUN_ONLY), remote.drop(columns=RUN_ONLY))
     paths = sw.save(remote, tmp_path)
@@ -185,8 +196,23 @@ def test_cli_writes_results_and_a_figure(tmp_path):
     from auvblocks.cli.main import build_parser
 
     args = build_parser().parse_args(
-        ["sweep", "--fault", "aft", "--fault-time", "5:10:5", "--controller", "baseline",
-         "--duration", "15", "--workers", "1", "--no-progress", "--out", str(tmp_path)])
+        [
+            "sweep",
+            "--fault",
+            "aft",
+            "--fault-time",
+            "5:10:5",
+            "--controller",
+            "baseline",
+            "--duration",
+            "15",
+            "--workers",
+            "1",
+            "--no-progress",
+            "--out",
+            str(tmp_path),
+        ]
+    )
     assert isinstance(args, argparse.Namespace)
     assert sw.run(args) == 0
     df = pd.read_csv(tmp_path / "results.csv")

@@ -15,9 +15,9 @@ import time
 import numpy as np
 import scipy.integrate
 
+from auvblocks.blocks.reference import RampReference
 from auvblocks.model import kernels
 from auvblocks.sim.compiled import _loop_eval, _loop_outputs
-from auvblocks.blocks.reference import RampReference
 from auvblocks.sim.simulate import Scenario, _segment_grid, event_times
 
 
@@ -45,8 +45,17 @@ def floor_rhs(t, x, b_minus, depth, ramp_time, pulse_width, pulse, health, delta
     """dx/dt with the reference, faults and closed loop in one compiled call."""
     tt = t if t < b_minus else b_minus
     xdot = np.empty(24)
-    _loop_eval(x, _ramp(tt, depth, ramp_time, pulse_width, pulse), health, delta, np.zeros(6),
-               P, Bm, xdot, np.empty(0))
+    _loop_eval(
+        x,
+        _ramp(tt, depth, ramp_time, pulse_width, pulse),
+        health,
+        delta,
+        np.zeros(6),
+        P,
+        Bm,
+        xdot,
+        np.empty(0),
+    )
     return xdot
 
 
@@ -77,13 +86,20 @@ def simulate_floor(scenario: Scenario):
     events = event_times(scenario)
     x = np.zeros(24)
     ts, xs, nfev = [], [], 0
-    for a, b in zip(events[:-1], events[1:]):
+    for a, b in zip(events[:-1], events[1:], strict=False):
         health, delta = loop.signals(0.5 * (a + b))
         b_minus = float(np.nextafter(b, -np.inf))
         sol = scipy.integrate.solve_ivp(
-            floor_rhs, (a, b), x, method=opts.method, t_eval=_segment_grid(a, b, scenario.dt),
-            rtol=opts.rtol, atol=opts.atol, max_step=opts.max_step,
-            args=(b_minus, *args, health, delta, P, Bm))
+            floor_rhs,
+            (a, b),
+            x,
+            method=opts.method,
+            t_eval=_segment_grid(a, b, scenario.dt),
+            rtol=opts.rtol,
+            atol=opts.atol,
+            max_step=opts.max_step,
+            args=(b_minus, *args, health, delta, P, Bm),
+        )
         if sol.status != 0:
             raise RuntimeError(f"floor: {opts.method} failed in [{a}, {b}] s: {sol.message}")
         nfev += sol.nfev

@@ -33,8 +33,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from floor import simulate_floor  # noqa: E402
 
-from auvblocks.sim.simulate import (Scenario, _segment_grid, event_times,  # noqa: E402
-                                paper_scenarios, simulate)
+from auvblocks.sim.simulate import (
+    Scenario,
+    _segment_grid,
+    event_times,  # noqa: E402
+    paper_scenarios,
+    simulate,
+)
 
 
 def run_diagram(scenario: Scenario):
@@ -53,16 +58,20 @@ def run_diagram(scenario: Scenario):
     events = event_times(scenario)
     x = np.zeros(sys_.nstates)
     ts, xs = [], []
-    for a, b in zip(events[:-1], events[1:]):
+    for a, b in zip(events[:-1], events[1:], strict=False):
         grid = _segment_grid(a, b, scenario.dt)
         resp = ct.input_output_response(
-            sys_, grid, 0.0, X0=x, solve_ivp_method=opts.method,
-            solve_ivp_kwargs=dict(rtol=opts.rtol, atol=opts.atol, max_step=opts.max_step))
+            sys_,
+            grid,
+            0.0,
+            X0=x,
+            solve_ivp_method=opts.method,
+            solve_ivp_kwargs=dict(rtol=opts.rtol, atol=opts.atol, max_step=opts.max_step),
+        )
         ts.append(resp.time)
         xs.append(resp.states)
         x = resp.states[:, -1].copy()
-    return (np.concatenate(ts), np.concatenate(xs, axis=1), count[0],
-            time.perf_counter() - start)
+    return (np.concatenate(ts), np.concatenate(xs, axis=1), count[0], time.perf_counter() - start)
 
 
 def run_default(scenario: Scenario):
@@ -79,8 +88,10 @@ def run_floor(scenario: Scenario):
 def scenarios(quick: bool) -> dict[str, Scenario]:
     out = paper_scenarios()
     if quick:
-        out = {n: dataclasses.replace(s, duration=6.0, fault_time=5.5 if s.fault else 0.0)
-               for n, s in out.items()}
+        out = {
+            n: dataclasses.replace(s, duration=6.0, fault_time=5.5 if s.fault else 0.0)
+            for n, s in out.items()
+        }
     return out
 
 
@@ -90,13 +101,20 @@ def bench(quick: bool = False, repeats: int = 3, diagram_repeats: int = 1) -> di
     warm = Scenario(controller="proposed", fault="aft", fault_time=0.5, duration=1.0)
     run_default(warm)
     run_floor(warm)
-    result = {"quick": quick, "repeats": repeats, "diagram_repeats": diagram_repeats,
-              "scenarios": {}}
+    result = {
+        "quick": quick,
+        "repeats": repeats,
+        "diagram_repeats": diagram_repeats,
+        "scenarios": {},
+    }
     for name, sc in scenarios(quick).items():
         row = {"solver": dataclasses.asdict(sc.solver), "duration": sc.duration}
         ref = None
-        for path, fn, n in (("default", run_default, repeats), ("floor", run_floor, repeats),
-                            ("diagram", run_diagram, diagram_repeats)):
+        for path, fn, n in (
+            ("default", run_default, repeats),
+            ("floor", run_floor, repeats),
+            ("diagram", run_diagram, diagram_repeats),
+        ):
             walls, evals = [], None
             for _ in range(n):
                 t, X, evals, wall = fn(sc)
@@ -108,10 +126,10 @@ def bench(quick: bool = False, repeats: int = 3, diagram_repeats: int = 1) -> di
                 ref = (t, X)
             else:  # same trajectory: report the largest z and theta difference to default
                 same = X.shape == ref[1].shape
-                row[f"{path}_max_dz_m"] = (float(np.abs(X[14] - ref[1][14]).max())
-                                           if same else None)
-                row[f"{path}_max_dtheta_rad"] = (float(np.abs(X[16] - ref[1][16]).max())
-                                                 if same else None)
+                row[f"{path}_max_dz_m"] = float(np.abs(X[14] - ref[1][14]).max()) if same else None
+                row[f"{path}_max_dtheta_rad"] = (
+                    float(np.abs(X[16] - ref[1][16]).max()) if same else None
+                )
         row["default_over_floor"] = row["default_s"] / row["floor_s"]
         row["diagram_over_default"] = row["diagram_s"] / row["default_s"]
         result["scenarios"][name] = row
@@ -121,16 +139,19 @@ def bench(quick: bool = False, repeats: int = 3, diagram_repeats: int = 1) -> di
 
 def table(result: dict) -> str:
     """The result as a Markdown table."""
-    lines = ["| scenario | diagram s | default s | floor s | diagram evals | default evals | "
-             "floor evals | us/eval d/def/fl | diagram/default | default/floor |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| scenario | diagram s | default s | floor s | diagram evals | default evals | "
+        "floor evals | us/eval d/def/fl | diagram/default | default/floor |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for name, r in result["scenarios"].items():
         lines.append(
             f"| {name} | {r['diagram_s']:.2f} | {r['default_s']:.3f} | {r['floor_s']:.3f} | "
             f"{r['diagram_evals']} | {r['default_evals']} | {r['floor_evals']} | "
             f"{r['diagram_us_per_eval']:.0f}/{r['default_us_per_eval']:.1f}/"
             f"{r['floor_us_per_eval']:.1f} | {r['diagram_over_default']:.0f}x | "
-            f"{r['default_over_floor']:.2f} |")
+            f"{r['default_over_floor']:.2f} |"
+        )
     return "\n".join(lines)
 
 
@@ -138,8 +159,12 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="6 s horizon, one repeat")
     parser.add_argument("--json", type=Path, default=None, help="write the result here")
-    parser.add_argument("--repeats", type=int, default=None,
-                        help="repeats of the default and floor paths (median reported)")
+    parser.add_argument(
+        "--repeats",
+        type=int,
+        default=None,
+        help="repeats of the default and floor paths (median reported)",
+    )
     parser.add_argument("--diagram-repeats", type=int, default=None)
     args = parser.parse_args(argv)
     repeats = args.repeats or (1 if args.quick else 5)

@@ -17,12 +17,20 @@ from __future__ import annotations
 import control as ct
 import numpy as np
 
-from ..model import kernels as _k
 from .._checks import choice
+from ..model import kernels as _k
 from ..model.params import Vehicle
 
-__all__ = ["ACTUATOR_MODELS", "saturate", "actuator_rhs", "actuator_output", "actuator",
-           "thruster", "control_surface", "actuator_blocks"]
+__all__ = [
+    "ACTUATOR_MODELS",
+    "saturate",
+    "actuator_rhs",
+    "actuator_output",
+    "actuator",
+    "thruster",
+    "control_surface",
+    "actuator_blocks",
+]
 
 ACTUATOR_MODELS = ("filter_then_saturate", "saturate_then_filter")
 
@@ -32,17 +40,34 @@ def saturate(u, limit):
     return np.clip(u, -limit, limit)
 
 
-def actuator_rhs(xi: float, xi_dot: float, u: float, healthy: float, a1: float, a2: float,
-                 limit: float, model: str):
+def actuator_rhs(
+    xi: float,
+    xi_dot: float,
+    u: float,
+    healthy: float,
+    a1: float,
+    a2: float,
+    limit: float,
+    model: str,
+):
     """Derivatives (xi_dot, xi_ddot) of the actuator lag 1/(1 + a1 s + a2 s^2)."""
-    return _k.actuator_rhs(float(xi), float(xi_dot), float(u), float(healthy), float(a1),
-                           float(a2), float(limit), model != "saturate_then_filter")
+    return _k.actuator_rhs(
+        float(xi),
+        float(xi_dot),
+        float(u),
+        float(healthy),
+        float(a1),
+        float(a2),
+        float(limit),
+        model != "saturate_then_filter",
+    )
 
 
 def actuator_output(xi: float, xi_dot: float, healthy: float, limit: float, model: str):
     """Physical output and its rate (F, F_dot) of one actuator."""
-    return _k.actuator_output(float(xi), float(xi_dot), float(healthy), float(limit),
-                              model != "saturate_then_filter")
+    return _k.actuator_output(
+        float(xi), float(xi_dot), float(healthy), float(limit), model != "saturate_then_filter"
+    )
 
 
 _KINDS = {
@@ -53,8 +78,9 @@ _KINDS = {
 }
 
 
-def actuator(which: str, vehicle: Vehicle, *, model: str = "filter_then_saturate",
-             name: str | None = None) -> ct.NonlinearIOSystem:
+def actuator(
+    which: str, vehicle: Vehicle, *, model: str = "filter_then_saturate", name: str | None = None
+) -> ct.NonlinearIOSystem:
     """One actuator block: front thruster ``"f"``, aft thruster ``"a"`` or surface ``"y"``.
 
     Parameters
@@ -83,8 +109,14 @@ def actuator(which: str, vehicle: Vehicle, *, model: str = "filter_then_saturate
     def outfcn(t, x, u, params):
         return np.array(actuator_output(x[0], x[1], u[1], limit, model))
 
-    return ct.nlsys(updfcn, outfcn, inputs=[cmd, health], outputs=[out, rate],
-                    states=["xi", "xi_dot"], name=name or f"act_{which}")
+    return ct.nlsys(
+        updfcn,
+        outfcn,
+        inputs=[cmd, health],
+        outputs=[out, rate],
+        states=["xi", "xi_dot"],
+        name=name or f"act_{which}",
+    )
 
 
 def thruster(which: str, vehicle: Vehicle, **kwargs) -> ct.NonlinearIOSystem:

@@ -1,7 +1,5 @@
 """Actuator map (Eq. 13) and control allocation (Eqs. 14, 18)."""
 
-# ruff: noqa: N802, N803, N806
-
 from __future__ import annotations
 
 import math
@@ -10,23 +8,36 @@ import control as ct
 import numpy as np
 from numpy.typing import NDArray
 
-from ..model import kernels as _k
 from .._checks import choice
 from ..exceptions import ParameterError
+from ..model import kernels as _k
 from ..model.params import Vehicle
 from ..model.signals import COMMANDS, DELTA_SIGNAL, MAIN_THRUST, OUTPUTS, TAU
 
-__all__ = ["FAULT_STATES", "SURFACE_AUTHORITY_OPTIONS", "surface_authority_gain",
-           "actuator_forces", "configuration_matrix", "allocation_matrix",
-           "pseudo_inverse_matrix", "fault_state", "actuator_map",
-           "fault_tolerant_allocation", "nominal_allocation", "pseudo_inverse_allocation"]
+__all__ = [
+    "FAULT_STATES",
+    "SURFACE_AUTHORITY_OPTIONS",
+    "surface_authority_gain",
+    "actuator_forces",
+    "configuration_matrix",
+    "allocation_matrix",
+    "pseudo_inverse_matrix",
+    "fault_state",
+    "actuator_map",
+    "fault_tolerant_allocation",
+    "nominal_allocation",
+    "pseudo_inverse_allocation",
+]
 
 #: How the control surface's moment scales with surge speed (see :func:`actuator_map`).
 SURFACE_AUTHORITY_OPTIONS = ("constant", "speed_squared")
 
 #: delta -> (meaning, index of the failed actuator in [F_f, F_a, M_y] or None)
-FAULT_STATES = {0: ("faultless", None), 1: ("aft thruster failed", 1),
-                2: ("control surface failed", 2)}
+FAULT_STATES = {
+    0: ("faultless", None),
+    1: ("aft thruster failed", 1),
+    2: ("control surface failed", 2),
+}
 
 
 def actuator_forces(F, L_f: float, L_a: float) -> NDArray[np.float64]:
@@ -86,8 +97,9 @@ def pseudo_inverse_matrix(delta, L_f: float, L_a: float) -> NDArray[np.float64]:
     return np.linalg.pinv(T)
 
 
-def surface_authority_gain(u: float, ref_speed: float, surface_authority: str = "constant"
-                           ) -> float:
+def surface_authority_gain(
+    u: float, ref_speed: float, surface_authority: str = "constant"
+) -> float:
     """Factor on the control surface's moment: 1, or (u / ref_speed)^2.
 
     Parameters
@@ -106,9 +118,13 @@ def surface_authority_gain(u: float, ref_speed: float, surface_authority: str = 
     return (u / ref_speed) ** 2
 
 
-def actuator_map(vehicle: Vehicle, *, main_thruster: bool = False,
-                 surface_authority: str = "constant",
-                 name: str = "actuator_map") -> ct.NonlinearIOSystem:
+def actuator_map(
+    vehicle: Vehicle,
+    *,
+    main_thruster: bool = False,
+    surface_authority: str = "constant",
+    name: str = "actuator_map",
+) -> ct.NonlinearIOSystem:
     """Static block F_f, F_a, M_y -> tau_X .. tau_N (Eq. 13).
 
     Parameters
@@ -143,8 +159,9 @@ def actuator_map(vehicle: Vehicle, *, main_thruster: bool = False,
     def outfcn(t, x, u, params):
         F = u[:3]
         if i_u is not None:
-            F = np.array([F[0], F[1], F[2] * surface_authority_gain(u[i_u], ref,
-                                                                    surface_authority)])
+            F = np.array(
+                [F[0], F[1], F[2] * surface_authority_gain(u[i_u], ref, surface_authority)]
+            )
         tau = actuator_forces(F, L_f, L_a)
         if i_x is not None:
             tau[0] = u[i_x]
@@ -160,8 +177,9 @@ def _switched_allocation(matrix_of, vehicle, name):
     def outfcn(t, x, u, params):
         return _k.allocate(mats[fault_state(u[2])], float(u[0]), float(u[1]))
 
-    return ct.nlsys(None, outfcn, inputs=["tauc_Z", "tauc_M", DELTA_SIGNAL],
-                    outputs=list(COMMANDS), name=name)
+    return ct.nlsys(
+        None, outfcn, inputs=["tauc_Z", "tauc_M", DELTA_SIGNAL], outputs=list(COMMANDS), name=name
+    )
 
 
 def fault_tolerant_allocation(vehicle: Vehicle, *, name: str = "allocation"):
@@ -190,5 +208,6 @@ def nominal_allocation(vehicle: Vehicle, *, name: str = "allocation"):
     def outfcn(t, x, u, params):
         return _k.allocate(B0, float(u[0]), float(u[1]))
 
-    return ct.nlsys(None, outfcn, inputs=["tauc_Z", "tauc_M", DELTA_SIGNAL],
-                    outputs=list(COMMANDS), name=name)
+    return ct.nlsys(
+        None, outfcn, inputs=["tauc_Z", "tauc_M", DELTA_SIGNAL], outputs=list(COMMANDS), name=name
+    )

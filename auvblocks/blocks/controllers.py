@@ -1,30 +1,44 @@
 """Control laws: the model-based PID (Eqs. 3-4) and the saturation-aware law (Eq. 30)."""
 
-# ruff: noqa: N803, N806
-
 from __future__ import annotations
 
 import control as ct
 import numpy as np
 from numpy.typing import NDArray
 
+from .._checks import choice
+from ..blocks.plant import CORIOLIS_OPTIONS
+from ..exceptions import ParameterError
 from ..model import gnc
 from ..model import kernels as _k
-from .._checks import choice
-from ..exceptions import ParameterError
 from ..model.params import Gains, Vehicle
-from ..blocks.plant import CORIOLIS_OPTIONS
 from ..model.signals import DOF, ETA, ETA_D, ETA_D_DDOT, ETA_D_DOT, NU, OUTPUTS, RATES, TAUC
 
-__all__ = ["pid_law", "saturation_sum", "saturation_compensation", "saturation_aware_law",
-           "model_based_pid", "saturation_aware_pid", "CONTROLLERS"]
+__all__ = [
+    "pid_law",
+    "saturation_sum",
+    "saturation_compensation",
+    "saturation_aware_law",
+    "model_based_pid",
+    "saturation_aware_pid",
+    "CONTROLLERS",
+]
 
 CONTROLLERS = ("baseline", "proposed")
 _DELTA_HAT = tuple(f"Delta_hat_{d}" for d in DOF)
 
 
-def pid_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, Delta_hat, vehicle: Vehicle, gains: Gains,
-            coriolis: str = "zero"):
+def pid_law(
+    eta,
+    nu,
+    eta_d,
+    eta_d_dot,
+    eta_d_ddot,
+    Delta_hat,
+    vehicle: Vehicle,
+    gains: Gains,
+    coriolis: str = "zero",
+):
     """Model-based PID of Eq. 3 (Fossen's design, with the estimate of Eq. 4).
 
     eta_t = eta - eta_d, eta_t_dot = J nu - eta_d_dot,
@@ -45,16 +59,26 @@ def pid_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, Delta_hat, vehicle: Vehicle, 
     eta = np.asarray(eta, dtype=float)
     gnc.J(eta)  # shape and pitch-singularity checks
     f = _as_vectors(nu, eta_d, eta_d_dot, eta_d_ddot, Delta_hat)
-    return _k.pid_law(eta, *f, vehicle.M, vehicle.D_lin, vehicle.D_quad, gains.Kp,
-                      gains.Lambda, gains.Kd, int(coriolis == "m2c"))
+    return _k.pid_law(
+        eta,
+        *f,
+        vehicle.M,
+        vehicle.D_lin,
+        vehicle.D_quad,
+        gains.Kp,
+        gains.Lambda,
+        gains.Kd,
+        int(coriolis == "m2c"),
+    )
 
 
 def _as_vectors(*arrays):
     out = tuple(np.asarray(a, dtype=float) for a in arrays)
     for a in out:
         if a.shape != (6,):
-            raise ParameterError(f"every signal vector of the control law must have shape (6,), "
-                                 f"got {a.shape}")
+            raise ParameterError(
+                f"every signal vector of the control law must have shape (6,), got {a.shape}"
+            )
     return out
 
 
@@ -66,20 +90,34 @@ def saturation_sum(F, F_dot, limits, k, lam: float) -> float:
     try:
         arrays = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (F, F_dot, limits, k)))
     except ValueError as exc:
-        raise ParameterError(f"F, F_dot, limits and k must broadcast together, got shapes "
-                             f"{[np.shape(a) for a in (F, F_dot, limits, k)]}") from exc
+        raise ParameterError(
+            f"F, F_dot, limits and k must broadcast together, got shapes "
+            f"{[np.shape(a) for a in (F, F_dot, limits, k)]}"
+        ) from exc
     F, F_dot, limits, k = (np.ascontiguousarray(a).reshape(-1) for a in arrays)
     return float(_k.saturation_sum(F, F_dot, limits, k, float(lam)))
 
 
 def saturation_compensation(s, sigma: float, eps: float) -> NDArray[np.float64]:
     """s / (|s|^2 + eps) * Sigma, the vector that the law of Eq. 30 maps through J^T."""
-    return _k.saturation_compensation(np.asarray(s, dtype=float).reshape(-1), float(sigma),
-                                      float(eps))
+    return _k.saturation_compensation(
+        np.asarray(s, dtype=float).reshape(-1), float(sigma), float(eps)
+    )
 
 
-def saturation_aware_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, Delta_hat, F, F_dot,
-                         vehicle: Vehicle, gains: Gains, coriolis: str = "zero"):
+def saturation_aware_law(
+    eta,
+    nu,
+    eta_d,
+    eta_d_dot,
+    eta_d_ddot,
+    Delta_hat,
+    F,
+    F_dot,
+    vehicle: Vehicle,
+    gains: Gains,
+    coriolis: str = "zero",
+):
     """The proposed law of Eq. 30: Eq. 3 minus J^T s/(|s|^2 + eps) Sigma.
 
     With eps -> 0, s^T J^-1 of the extra term is exactly -Sigma, cancelling the
@@ -92,9 +130,23 @@ def saturation_aware_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, Delta_hat, F, F_
     F, F_dot = (np.asarray(a, dtype=float).reshape(-1) for a in (F, F_dot))
     if F.shape != (3,) or F_dot.shape != (3,):
         raise ParameterError(f"F and F_dot must have shape (3,), got {F.shape}, {F_dot.shape}")
-    return _k.saturation_aware_law(eta, *f, F, F_dot, vehicle.M, vehicle.D_lin, vehicle.D_quad,
-                                   gains.Kp, gains.Lambda, gains.Kd, int(coriolis == "m2c"),
-                                   vehicle.limits, gains.k, gains.lam, gains.eps)
+    return _k.saturation_aware_law(
+        eta,
+        *f,
+        F,
+        F_dot,
+        vehicle.M,
+        vehicle.D_lin,
+        vehicle.D_quad,
+        gains.Kp,
+        gains.Lambda,
+        gains.Kd,
+        int(coriolis == "m2c"),
+        vehicle.limits,
+        gains.k,
+        gains.lam,
+        gains.eps,
+    )
 
 
 _IN = list(ETA + NU + ETA_D + ETA_D_DOT + ETA_D_DDOT)
@@ -104,8 +156,9 @@ def _split(u):
     return u[0:6], u[6:12], u[12:18], u[18:24], u[24:30]
 
 
-def model_based_pid(vehicle: Vehicle, gains: Gains, *, coriolis: str = "zero",
-                    name: str = "controller") -> ct.NonlinearIOSystem:
+def model_based_pid(
+    vehicle: Vehicle, gains: Gains, *, coriolis: str = "zero", name: str = "controller"
+) -> ct.NonlinearIOSystem:
     """The baseline controller: model-based PID of Eq. 3 with Delta_hat_dot = gamma s (Eq. 4).
 
     Notes
@@ -128,12 +181,14 @@ def model_based_pid(vehicle: Vehicle, gains: Gains, *, coriolis: str = "zero",
     def outfcn(t, x, u, params):
         return pid_law(*_split(u), x, vehicle, gains, coriolis)[0]
 
-    return ct.nlsys(updfcn, outfcn, inputs=_IN, outputs=list(TAUC), states=list(_DELTA_HAT),
-                    name=name)
+    return ct.nlsys(
+        updfcn, outfcn, inputs=_IN, outputs=list(TAUC), states=list(_DELTA_HAT), name=name
+    )
 
 
-def saturation_aware_pid(vehicle: Vehicle, gains: Gains, *, coriolis: str = "zero",
-                         name: str = "controller") -> ct.NonlinearIOSystem:
+def saturation_aware_pid(
+    vehicle: Vehicle, gains: Gains, *, coriolis: str = "zero", name: str = "controller"
+) -> ct.NonlinearIOSystem:
     """The proposed controller: Eq. 30 with s/|s|^2 regularised as s/(|s|^2 + eps).
 
     Notes
@@ -152,8 +207,13 @@ def saturation_aware_pid(vehicle: Vehicle, gains: Gains, *, coriolis: str = "zer
         return gamma * s
 
     def outfcn(t, x, u, params):
-        return saturation_aware_law(*_split(u), x, u[30:33], u[33:36], vehicle, gains,
-                                    coriolis)[0]
+        return saturation_aware_law(*_split(u), x, u[30:33], u[33:36], vehicle, gains, coriolis)[0]
 
-    return ct.nlsys(updfcn, outfcn, inputs=_IN + list(OUTPUTS + RATES), outputs=list(TAUC),
-                    states=list(_DELTA_HAT), name=name)
+    return ct.nlsys(
+        updfcn,
+        outfcn,
+        inputs=_IN + list(OUTPUTS + RATES),
+        outputs=list(TAUC),
+        states=list(_DELTA_HAT),
+        name=name,
+    )

@@ -21,12 +21,18 @@ import control as ct
 import numpy as np
 
 from .._checks import choice, real
-from ..model.params import Vehicle
 from ..blocks.reference import Trajectory
+from ..model.params import Vehicle
 from ..model.signals import MAIN_THRUST
 
-__all__ = ["SurgeLoop", "surge_feedforward", "surge_force", "main_thruster",
-           "removed_actuator", "HoldReference"]
+__all__ = [
+    "SurgeLoop",
+    "surge_feedforward",
+    "surge_force",
+    "main_thruster",
+    "removed_actuator",
+    "HoldReference",
+]
 
 
 @dataclass(frozen=True)
@@ -72,8 +78,9 @@ def surge_force(u: float, integral: float, loop: SurgeLoop, feedforward: float) 
     return float(np.clip(raw, -loop.X_lim, loop.X_lim))
 
 
-def main_thruster(vehicle: Vehicle, loop: SurgeLoop | None = None, *,
-                  name: str = "main_thruster") -> ct.NonlinearIOSystem:
+def main_thruster(
+    vehicle: Vehicle, loop: SurgeLoop | None = None, *, name: str = "main_thruster"
+) -> ct.NonlinearIOSystem:
     """The main (surge) thruster of Figure 3 in a surge-speed PI loop.
 
     Parameters
@@ -112,13 +119,16 @@ def main_thruster(vehicle: Vehicle, loop: SurgeLoop | None = None, *,
     def outfcn(t, x, u, params):
         return np.array([surge_force(u[0], x[0], loop, ff)])
 
-    return ct.nlsys(updfcn, outfcn, inputs=["u"], outputs=[MAIN_THRUST],
-                    states=["surge_int"], name=name)
+    return ct.nlsys(
+        updfcn, outfcn, inputs=["u"], outputs=[MAIN_THRUST], states=["surge_int"], name=name
+    )
 
 
-_REMOVED = {"f": ("u_f", "health_f", "F_f", "F_f_dot"),
-            "a": ("u_a", "health_a", "F_a", "F_a_dot"),
-            "y": ("u_y", "health_y", "M_y", "M_y_dot")}
+_REMOVED = {
+    "f": ("u_f", "health_f", "F_f", "F_f_dot"),
+    "a": ("u_a", "health_a", "F_a", "F_a_dot"),
+    "y": ("u_y", "health_y", "M_y", "M_y_dot"),
+}
 
 
 def removed_actuator(which: str, *, name: str | None = None) -> ct.NonlinearIOSystem:
@@ -141,8 +151,9 @@ def removed_actuator(which: str, *, name: str | None = None) -> ct.NonlinearIOSy
     def outfcn(t, x, u, params):
         return np.zeros(2)
 
-    return ct.nlsys(None, outfcn, inputs=[cmd, health], outputs=[out, rate],
-                    name=name or f"act_{which}")
+    return ct.nlsys(
+        None, outfcn, inputs=[cmd, health], outputs=[out, rate], name=name or f"act_{which}"
+    )
 
 
 @dataclass(frozen=True)

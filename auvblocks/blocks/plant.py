@@ -8,14 +8,20 @@ import control as ct
 import numpy as np
 from numpy.typing import NDArray
 
+from .._checks import choice
 from ..model import gnc
 from ..model import kernels as _k
-from .._checks import choice
 from ..model.params import Vehicle
 from ..model.signals import DELTA, ETA, NU, TAU
 
-__all__ = ["CORIOLIS_OPTIONS", "RESTORING_OPTIONS", "coriolis_matrix", "restoring_forces",
-           "fossen_rhs", "fossen_plant"]
+__all__ = [
+    "CORIOLIS_OPTIONS",
+    "RESTORING_OPTIONS",
+    "coriolis_matrix",
+    "restoring_forces",
+    "fossen_rhs",
+    "fossen_plant",
+]
 
 CORIOLIS_OPTIONS = ("zero", "m2c")
 RESTORING_OPTIONS = ("zero", "gvect")
@@ -35,8 +41,16 @@ def restoring_forces(vehicle: Vehicle, eta, restoring: str = "zero") -> NDArray[
     return gnc.gvect(vehicle.W, vehicle.B, eta[4], eta[3], vehicle.r_bg, vehicle.r_bb)
 
 
-def fossen_rhs(eta, nu, tau, Delta, vehicle: Vehicle, M_inv=None,
-               coriolis: str = "zero", restoring: str = "zero"):
+def fossen_rhs(
+    eta,
+    nu,
+    tau,
+    Delta,
+    vehicle: Vehicle,
+    M_inv=None,
+    coriolis: str = "zero",
+    restoring: str = "zero",
+):
     """Right-hand side of Eqs. 1-2.
 
     M nu_dot + C(nu) nu + D(nu) nu + g(eta) = tau + J(eta)^T Delta,
@@ -63,15 +77,27 @@ def fossen_rhs(eta, nu, tau, Delta, vehicle: Vehicle, M_inv=None,
     gnc.J(eta)  # shape and pitch-singularity checks
     if M_inv is None:
         M_inv = np.linalg.inv(vehicle.M)
-    return _k.fossen_rhs(eta, np.asarray(nu, dtype=float), np.asarray(tau, dtype=float),
-                         np.asarray(Delta, dtype=float), vehicle.M, np.asarray(M_inv, dtype=float),
-                         vehicle.D_lin, vehicle.D_quad, int(coriolis == "m2c"),
-                         int(restoring == "gvect"), vehicle.W, vehicle.B, vehicle.r_bg,
-                         vehicle.r_bb)
+    return _k.fossen_rhs(
+        eta,
+        np.asarray(nu, dtype=float),
+        np.asarray(tau, dtype=float),
+        np.asarray(Delta, dtype=float),
+        vehicle.M,
+        np.asarray(M_inv, dtype=float),
+        vehicle.D_lin,
+        vehicle.D_quad,
+        int(coriolis == "m2c"),
+        int(restoring == "gvect"),
+        vehicle.W,
+        vehicle.B,
+        vehicle.r_bg,
+        vehicle.r_bb,
+    )
 
 
-def fossen_plant(vehicle: Vehicle, *, coriolis: str = "zero", restoring: str = "zero",
-                 name: str = "plant") -> ct.NonlinearIOSystem:
+def fossen_plant(
+    vehicle: Vehicle, *, coriolis: str = "zero", restoring: str = "zero", name: str = "plant"
+) -> ct.NonlinearIOSystem:
     """Fossen's 6-DOF vehicle model (Eqs. 1-2) as a block.
 
     Parameters
@@ -100,12 +126,19 @@ def fossen_plant(vehicle: Vehicle, *, coriolis: str = "zero", restoring: str = "
     M_inv = np.linalg.inv(vehicle.M)
 
     def updfcn(t, x, u, params):
-        eta_dot, nu_dot = fossen_rhs(x[:6], x[6:], u[:6], u[6:], vehicle, M_inv,
-                                     coriolis, restoring)
+        eta_dot, nu_dot = fossen_rhs(
+            x[:6], x[6:], u[:6], u[6:], vehicle, M_inv, coriolis, restoring
+        )
         return np.concatenate([eta_dot, nu_dot])
 
     def outfcn(t, x, u, params):
         return x
 
-    return ct.nlsys(updfcn, outfcn, inputs=list(TAU + DELTA), outputs=list(ETA + NU),
-                    states=list(ETA + NU), name=name)
+    return ct.nlsys(
+        updfcn,
+        outfcn,
+        inputs=list(TAU + DELTA),
+        outputs=list(ETA + NU),
+        states=list(ETA + NU),
+        name=name,
+    )

@@ -16,8 +16,15 @@ import numpy as np
 from .._checks import choice, real
 from ..model.signals import ETA_D, ETA_D_DDOT, ETA_D_DOT
 
-__all__ = ["Trajectory", "RampReference", "MinimumJerkReference", "ramp_reference",
-           "smooth_reference", "reference_block", "CORNER_OPTIONS"]
+__all__ = [
+    "Trajectory",
+    "RampReference",
+    "MinimumJerkReference",
+    "ramp_reference",
+    "smooth_reference",
+    "reference_block",
+    "CORNER_OPTIONS",
+]
 
 CORNER_OPTIONS = ("pulse", "none")
 
@@ -110,8 +117,9 @@ class MinimumJerkReference(Trajectory):
         return z, zd, zdd
 
 
-def ramp_reference(depth: float = 50.0, ramp_time: float = 5.0, *, corner: str = "pulse",
-                   pulse_width: float = 0.01) -> RampReference:
+def ramp_reference(
+    depth: float = 50.0, ramp_time: float = 5.0, *, corner: str = "pulse", pulse_width: float = 0.01
+) -> RampReference:
     """The paper's ramp (see :class:`RampReference`)."""
     return RampReference(depth, ramp_time, corner, pulse_width)
 
@@ -129,5 +137,4 @@ def reference_block(trajectory: Trajectory, *, name: str = "reference") -> ct.No
     def outfcn(t, x, u, params):
         return trajectory(t)
 
-    return ct.nlsys(None, outfcn, inputs=0, outputs=list(ETA_D + ETA_D_DOT + ETA_D_DDOT),
-                    name=name)
+    return ct.nlsys(None, outfcn, inputs=0, outputs=list(ETA_D + ETA_D_DOT + ETA_D_DDOT), name=name)

@@ -45,39 +45,88 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import AuvblocksError, MissingExtraError, ParameterError
-from ..sim.metrics import PaperMetrics, paper_metrics
 from ..model.params import Gains, Vehicle, paper_gains, paper_vehicle
+from ..sim.metrics import PaperMetrics, paper_metrics
 from ..sim.simulate import Scenario, SolverOptions, simulate
 
-__all__ = ["CampaignError", "DEFAULT_UNCERTAIN", "METRIC_COLUMNS", "build_scenario",
-           "dask_executor", "grid", "monte_carlo", "parameter_names", "parse_range",
-           "run_case", "save", "summary_figure", "sweep", "add_arguments", "run"]
+__all__ = [
+    "CampaignError",
+    "DEFAULT_UNCERTAIN",
+    "METRIC_COLUMNS",
+    "build_scenario",
+    "dask_executor",
+    "grid",
+    "monte_carlo",
+    "parameter_names",
+    "parse_range",
+    "run_case",
+    "save",
+    "summary_figure",
+    "sweep",
+    "add_arguments",
+    "run",
+]
 
 #: Scenario fields a case may set directly.
-SCENARIO_PARAMS = ("controller", "fault", "fault_time", "duration", "actuator_model",
-                   "allocation", "coriolis", "restoring", "dt")
+SCENARIO_PARAMS = (
+    "controller",
+    "fault",
+    "fault_time",
+    "duration",
+    "actuator_model",
+    "allocation",
+    "coriolis",
+    "restoring",
+    "dt",
+)
 #: Solver options, as ``solver.<field>``.
 SOLVER_PARAMS = tuple(f"solver.{f.name}" for f in dataclasses.fields(SolverOptions))
 #: Columns carried through unchanged.
 META_PARAMS = ("sample",)
 #: Fields of Vehicle/Gains that a ``.scale`` factor may multiply (numeric ones).
 _SCALABLE = {
-    "vehicle": ("M", "D_lin", "D_quad", "L_f", "L_a", "F_lim", "M_lim", "thruster_tf",
-                "surface_tf", "W", "B", "surface_ref_speed"),
+    "vehicle": (
+        "M",
+        "D_lin",
+        "D_quad",
+        "L_f",
+        "L_a",
+        "F_lim",
+        "M_lim",
+        "thruster_tf",
+        "surface_tf",
+        "W",
+        "B",
+        "surface_ref_speed",
+    ),
     "gains": ("Kp", "Lambda", "Kd", "gamma", "k_f", "k_a", "k_y", "lam", "eps"),
 }
-_FIELDS = {"vehicle": tuple(f.name for f in dataclasses.fields(Vehicle)),
-           "gains": tuple(f.name for f in dataclasses.fields(Gains))}
+_FIELDS = {
+    "vehicle": tuple(f.name for f in dataclasses.fields(Vehicle)),
+    "gains": tuple(f.name for f in dataclasses.fields(Gains)),
+}
 
 #: What :func:`monte_carlo` perturbs by default: the model (M, D) and the actuator limits.
-DEFAULT_UNCERTAIN = ("vehicle.M", "vehicle.D_lin", "vehicle.D_quad", "vehicle.F_lim",
-                     "vehicle.M_lim")
+DEFAULT_UNCERTAIN = (
+    "vehicle.M",
+    "vehicle.D_lin",
+    "vehicle.D_quad",
+    "vehicle.F_lim",
+    "vehicle.M_lim",
+)
 
 #: Metric columns of the results, in order (from :class:`~auvblocks.PaperMetrics`).
 METRIC_COLUMNS = tuple(f.name for f in dataclasses.fields(PaperMetrics))
 #: Run bookkeeping columns of the results.
-RUN_COLUMNS = ("status", "error", "nfev", "wall_time_s", "cpu_time_s", "worker_pid",
-               "worker_rss_mb")
+RUN_COLUMNS = (
+    "status",
+    "error",
+    "nfev",
+    "wall_time_s",
+    "cpu_time_s",
+    "worker_pid",
+    "worker_rss_mb",
+)
 
 
 class CampaignError(AuvblocksError, RuntimeError):
@@ -112,7 +161,8 @@ def _check_name(name: str) -> str:
         close = difflib.get_close_matches(canon, sorted(_KNOWN), n=3)
         hint = f"; did you mean {', '.join(map(repr, close))}?" if close else ""
         raise ParameterError(
-            f"unknown parameter {name!r}{hint} (see auvblocks.sweep.parameter_names())")
+            f"unknown parameter {name!r}{hint} (see auvblocks.sweep.parameter_names())"
+        )
     return canon
 
 
@@ -253,10 +303,10 @@ def grid(params: Mapping[str, Any] | None = None, **axes) -> list[dict[str, Any]
     names = [_check_name(k) for k in merged]
     if len(set(names)) != len(names):
         raise ParameterError(f"a parameter is given twice: {list(merged)}")
-    values = [_axis(n, v) for n, v in zip(names, merged.values())]
+    values = [_axis(n, v) for n, v in zip(names, merged.values(), strict=False)]
     cases, seen = [], set()
     for combo in itertools.product(*values):
-        case = _normalise(dict(zip(names, combo)), len(cases))
+        case = _normalise(dict(zip(names, combo, strict=False)), len(cases))
         key = repr(sorted(case.items(), key=lambda kv: kv[0]))
         if key not in seen:
             seen.add(key)
@@ -264,9 +314,15 @@ def grid(params: Mapping[str, Any] | None = None, **axes) -> list[dict[str, Any]
     return cases
 
 
-def monte_carlo(n: int, seed: int = 0, *, spread: float = 0.2,
-                uncertain: Sequence[str] = DEFAULT_UNCERTAIN,
-                params: Mapping[str, Any] | None = None, **axes) -> list[dict[str, Any]]:
+def monte_carlo(
+    n: int,
+    seed: int = 0,
+    *,
+    spread: float = 0.2,
+    uncertain: Sequence[str] = DEFAULT_UNCERTAIN,
+    params: Mapping[str, Any] | None = None,
+    **axes,
+) -> list[dict[str, Any]]:
     """Seeded random perturbations of the vehicle (and optionally gains), crossed with a grid.
 
     Sample ``i`` multiplies each field in ``uncertain`` by its own factor drawn
@@ -313,7 +369,8 @@ def monte_carlo(n: int, seed: int = 0, *, spread: float = 0.2,
         if len(parts) != 2 or parts[0] not in _SCALABLE or parts[1] not in _SCALABLE[parts[0]]:
             raise ParameterError(
                 f"uncertain field {u!r} is not a numeric vehicle.<field> or gains.<field>; "
-                f"choose from {[f'{g}.{f}' for g, fs in _SCALABLE.items() for f in fs]}")
+                f"choose from {[f'{g}.{f}' for g, fs in _SCALABLE.items() for f in fs]}"
+            )
         scale_names.append(f"{canon}.scale")
     if len(set(scale_names)) != len(scale_names):
         raise ParameterError(f"an uncertain field is given twice: {list(uncertain)}")
@@ -325,7 +382,7 @@ def monte_carlo(n: int, seed: int = 0, *, spread: float = 0.2,
     factors = rng.uniform(1.0 - spread, 1.0 + spread, size=(int(n), len(scale_names)))
     cases = []
     for i in range(int(n)):
-        draw = {s: float(f) for s, f in zip(scale_names, factors[i])}
+        draw = {s: float(f) for s, f in zip(scale_names, factors[i], strict=False)}
         for case in base:
             cases.append(_normalise({"sample": i, **case, **draw}, len(cases)))
     return cases
@@ -354,7 +411,8 @@ def parse_range(spec: str, name: str = "value") -> list[float]:
         except ValueError:
             raise ParameterError(
                 f"{name} {spec!r}: {s!r} is not a number (expected start:stop:step, "
-                f"a,b,c or one number)") from None
+                f"a,b,c or one number)"
+            ) from None
         if not math.isfinite(v):
             raise ParameterError(f"{name} {spec!r}: {s!r} is not finite")
         return v
@@ -364,7 +422,8 @@ def parse_range(spec: str, name: str = "value") -> list[float]:
         if len(parts) != 3:
             raise ParameterError(
                 f"{name} {spec!r}: a range is start:stop:step (three numbers), got "
-                f"{len(parts)} part(s)")
+                f"{len(parts)} part(s)"
+            )
         start, stop, step = (num(p) for p in parts)
         if step <= 0:
             raise ParameterError(f"{name} {spec!r}: step must be > 0, got {step}")
@@ -418,8 +477,12 @@ def run_case(case: Mapping[str, Any]) -> dict[str, Any]:
     except Exception as exc:  # a failed case is a row, never a lost campaign
         row.update({k: float("nan") for k in METRIC_COLUMNS})
         row.update(status="error", error=f"{type(exc).__name__}: {exc}", nfev=-1)
-    row.update(wall_time_s=time.perf_counter() - start, cpu_time_s=time.process_time() - cpu,
-               worker_pid=os.getpid(), worker_rss_mb=_rss_mb())
+    row.update(
+        wall_time_s=time.perf_counter() - start,
+        cpu_time_s=time.process_time() - cpu,
+        worker_pid=os.getpid(),
+        worker_rss_mb=_rss_mb(),
+    )
     return row
 
 
@@ -431,13 +494,20 @@ def run_cases(cases: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
 def _default_executor(max_workers: int | None) -> ProcessPoolExecutor:
     # forkserver: no fork of a multi-threaded parent (tqdm, Dask, BLAS threads)
     method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
-    return ProcessPoolExecutor(max_workers=max_workers or os.cpu_count() or 1,
-                               mp_context=multiprocessing.get_context(method))
+    return ProcessPoolExecutor(
+        max_workers=max_workers or os.cpu_count() or 1,
+        mp_context=multiprocessing.get_context(method),
+    )
 
 
-def sweep(cases: Sequence[Mapping[str, Any]], executor: Executor | None = None,
-          progress: bool = True, *, chunksize: int | None = None,
-          max_workers: int | None = None):
+def sweep(
+    cases: Sequence[Mapping[str, Any]],
+    executor: Executor | None = None,
+    progress: bool = True,
+    *,
+    chunksize: int | None = None,
+    max_workers: int | None = None,
+):
     """Run a campaign: every case on the executor, one DataFrame row per case.
 
     Parameters
@@ -473,7 +543,8 @@ def sweep(cases: Sequence[Mapping[str, Any]], executor: Executor | None = None,
     except ImportError as exc:
         raise MissingExtraError(
             f"sweep needs the campaign extra ({exc.name} is missing): "
-            "pip install 'auvblocks[campaign]'") from exc
+            "pip install 'auvblocks[campaign]'"
+        ) from exc
 
     cases = [_normalise(c, i) for i, c in enumerate(cases)]
     if chunksize is None:
@@ -482,27 +553,37 @@ def sweep(cases: Sequence[Mapping[str, Any]], executor: Executor | None = None,
         raise ParameterError(f"chunksize must be an integer >= 1, got {chunksize!r}")
     if max_workers is not None and (not isinstance(max_workers, int) or max_workers < 1):
         raise ParameterError(f"max_workers must be an integer >= 1, got {max_workers!r}")
-    batches = [list(range(i, min(i + chunksize, len(cases))))
-               for i in range(0, len(cases), chunksize)]
+    batches = [
+        list(range(i, min(i + chunksize, len(cases)))) for i in range(0, len(cases), chunksize)
+    ]
     rows: list[dict[str, Any] | None] = [None] * len(cases)
     own = executor is None
     pool = _default_executor(max_workers) if own and cases else executor
     try:
-        with tqdm(total=len(cases), disable=not progress, unit="case",
-                  desc="auvblocks sweep") as bar:
+        with tqdm(
+            total=len(cases), disable=not progress, unit="case", desc="auvblocks sweep"
+        ) as bar:
             futures = {pool.submit(run_cases, [cases[i] for i in b]): b for b in batches}
             for fut in as_completed(futures):
                 idx = futures.pop(fut)
                 try:
                     result = fut.result()
                 except Exception as exc:  # the worker itself died, or pickling failed
-                    result = [{**cases[i], **{k: float("nan") for k in METRIC_COLUMNS},
-                               "status": "error",
-                               "error": f"{type(exc).__name__}: {exc}", "nfev": -1,
-                               "wall_time_s": float("nan"), "cpu_time_s": float("nan"),
-                               "worker_pid": -1,
-                               "worker_rss_mb": float("nan")} for i in idx]
-                for i, r in zip(idx, result):
+                    result = [
+                        {
+                            **cases[i],
+                            **{k: float("nan") for k in METRIC_COLUMNS},
+                            "status": "error",
+                            "error": f"{type(exc).__name__}: {exc}",
+                            "nfev": -1,
+                            "wall_time_s": float("nan"),
+                            "cpu_time_s": float("nan"),
+                            "worker_pid": -1,
+                            "worker_rss_mb": float("nan"),
+                        }
+                        for i in idx
+                    ]
+                for i, r in zip(idx, result, strict=False):
                     rows[i] = r
                 bar.update(len(idx))
     finally:
@@ -541,13 +622,14 @@ def dask_executor(address: str, timeout: float = 10.0):
         from distributed import Client
     except ImportError as exc:
         raise CampaignError(
-            "--dask needs the 'distributed' package: install auvblocks[dask]") from exc
+            "--dask needs the 'distributed' package: install auvblocks[dask]"
+        ) from exc
     try:
         client = Client(address, timeout=timeout)
     except (OSError, TimeoutError, ValueError) as exc:
         raise CampaignError(
-            f"cannot reach the Dask scheduler at address {address!r} within {timeout} s: "
-            f"{exc}") from exc
+            f"cannot reach the Dask scheduler at address {address!r} within {timeout} s: {exc}"
+        ) from exc
     return client, client.get_executor()
 
 
@@ -578,15 +660,18 @@ def summary_figure(df, path: str | os.PathLike | None = None):
     import matplotlib.pyplot as plt
 
     ok = df[df["status"] == "ok"]
-    metrics = [("depth_settling_s", "depth settling time (s)"),
-               ("pitch_post_fault_peak_deg", "post-fault peak pitch error (deg)"),
-               ("pitch_settling_s", "pitch settling time (s)")]
-    fig, axes = plt.subplots(1, len(metrics), figsize=(4.2 * len(metrics), 3.4),
-                             layout="constrained")
+    metrics = [
+        ("depth_settling_s", "depth settling time (s)"),
+        ("pitch_post_fault_peak_deg", "post-fault peak pitch error (deg)"),
+        ("pitch_settling_s", "pitch settling time (s)"),
+    ]
+    fig, axes = plt.subplots(
+        1, len(metrics), figsize=(4.2 * len(metrics), 3.4), layout="constrained"
+    )
     keys = [k for k in ("controller", "fault") if k in ok]
     groups = list(ok.groupby(keys)) if keys else [(("all",), ok)]
     mc = "sample" in ok and ok["sample"].nunique() > 1
-    for ax, (col, label) in zip(axes, metrics):
+    for ax, (col, label) in zip(axes, metrics, strict=False):
         for key, g in groups:
             lab = " / ".join(map(str, key if isinstance(key, tuple) else (key,)))
             vals = g[col].dropna()
@@ -606,8 +691,9 @@ def summary_figure(df, path: str | os.PathLike | None = None):
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=7)
     n_err = int((df["status"] != "ok").sum())
-    fig.suptitle(f"auvblocks sweep: {len(df)} cases, {n_err} failed (NaN = never settled)",
-                 fontsize=9)
+    fig.suptitle(
+        f"auvblocks sweep: {len(df)} cases, {n_err} failed (NaN = never settled)", fontsize=9
+    )
     if path is not None:
         fig.savefig(path, dpi=110)
         plt.close(fig)
@@ -619,31 +705,63 @@ def summary_figure(df, path: str | os.PathLike | None = None):
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``auvblocks sweep``."""
-    parser.add_argument("--fault", action="append", choices=["aft", "surface", "none"],
-                        help="fault type (repeatable; default aft and surface)")
-    parser.add_argument("--fault-time", action="append", metavar="SPEC",
-                        help="fault onset [s]: start:stop:step (stop included), a,b or one "
-                             "number (repeatable; default 25,50)")
-    parser.add_argument("--controller", action="append", choices=["baseline", "proposed"],
-                        help="controller (repeatable; default both)")
+    parser.add_argument(
+        "--fault",
+        action="append",
+        choices=["aft", "surface", "none"],
+        help="fault type (repeatable; default aft and surface)",
+    )
+    parser.add_argument(
+        "--fault-time",
+        action="append",
+        metavar="SPEC",
+        help="fault onset [s]: start:stop:step (stop included), a,b or one "
+        "number (repeatable; default 25,50)",
+    )
+    parser.add_argument(
+        "--controller",
+        action="append",
+        choices=["baseline", "proposed"],
+        help="controller (repeatable; default both)",
+    )
     parser.add_argument("--duration", type=float, default=300.0, help="horizon [s] (300)")
-    parser.add_argument("--actuator-model", default="filter_then_saturate",
-                        choices=["filter_then_saturate", "saturate_then_filter"])
-    parser.add_argument("--param", action="append", default=[], metavar="NAME=SPEC",
-                        help="another grid axis, e.g. vehicle.F_lim=40:60:10 or "
-                             "solver.method=Radau,LSODA (repeatable)")
-    parser.add_argument("--monte-carlo", type=int, metavar="N",
-                        help="N seeded samples of +-spread uncertainty, crossed with the grid")
+    parser.add_argument(
+        "--actuator-model",
+        default="filter_then_saturate",
+        choices=["filter_then_saturate", "saturate_then_filter"],
+    )
+    parser.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=SPEC",
+        help="another grid axis, e.g. vehicle.F_lim=40:60:10 or "
+        "solver.method=Radau,LSODA (repeatable)",
+    )
+    parser.add_argument(
+        "--monte-carlo",
+        type=int,
+        metavar="N",
+        help="N seeded samples of +-spread uncertainty, crossed with the grid",
+    )
     parser.add_argument("--seed", type=int, default=0, help="Monte Carlo seed (0)")
     parser.add_argument("--spread", type=float, default=0.2, help="Monte Carlo half-width (0.2)")
-    parser.add_argument("--uncertain", action="append", metavar="FIELD",
-                        help=f"field to perturb (repeatable; default {' '.join(DEFAULT_UNCERTAIN)})")
+    parser.add_argument(
+        "--uncertain",
+        action="append",
+        metavar="FIELD",
+        help=f"field to perturb (repeatable; default {' '.join(DEFAULT_UNCERTAIN)})",
+    )
     parser.add_argument("--dask", metavar="ADDRESS", help="run on this Dask scheduler")
     parser.add_argument("--workers", type=int, help="local processes (default: all cores)")
     parser.add_argument("--chunksize", type=int, help="cases per task")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-    parser.add_argument("--out", required=True, metavar="DIR",
-                        help="write DIR/results.csv, DIR/results.parquet, DIR/summary.png")
+    parser.add_argument(
+        "--out",
+        required=True,
+        metavar="DIR",
+        help="write DIR/results.csv, DIR/results.parquet, DIR/summary.png",
+    )
 
 
 def _param_axis(text: str) -> tuple[str, list]:
@@ -678,8 +796,13 @@ def cases_from_args(args: argparse.Namespace) -> list[dict[str, Any]]:
         axes[name] = values
     if args.monte_carlo is None:
         return grid(axes)
-    return monte_carlo(args.monte_carlo, args.seed, spread=args.spread,
-                       uncertain=args.uncertain or DEFAULT_UNCERTAIN, params=axes)
+    return monte_carlo(
+        args.monte_carlo,
+        args.seed,
+        spread=args.spread,
+        uncertain=args.uncertain or DEFAULT_UNCERTAIN,
+        params=axes,
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -692,8 +815,13 @@ def run(args: argparse.Namespace) -> int:
         executor = None
         if args.dask:
             client, executor = dask_executor(args.dask)
-        df = sweep(cases, executor, progress=not args.no_progress, chunksize=args.chunksize,
-                   max_workers=args.workers)
+        df = sweep(
+            cases,
+            executor,
+            progress=not args.no_progress,
+            chunksize=args.chunksize,
+            max_workers=args.workers,
+        )
     except AuvblocksError as exc:
         print(f"auvblocks sweep: error: {exc}", file=sys.stderr)
         return 2
@@ -704,6 +832,8 @@ def run(args: argparse.Namespace) -> int:
     fig_path = Path(args.out) / "summary.png"
     summary_figure(df, fig_path)
     n_err = int((df["status"] != "ok").sum())
-    print(f"{len(df)} cases ({n_err} failed) in {df['wall_time_s'].sum():.1f} s of worker time; "
-          f"wrote {paths['csv']}, {paths['parquet']}, {fig_path}")
+    print(
+        f"{len(df)} cases ({n_err} failed) in {df['wall_time_s'].sum():.1f} s of worker time; "
+        f"wrote {paths['csv']}, {paths['parquet']}, {fig_path}"
+    )
     return 0

@@ -14,8 +14,14 @@ from ..exceptions import AuvblocksError
 
 #: sub-command -> (module, help). The module provides add_arguments(parser) and run(args).
 COMMANDS = {
-    "reproduce": ("auvblocks.report.reproduce", "run the paper's five scenarios; Tables 3-4, Figs 6-11"),
-    "margins": ("auvblocks.report.margins", "linear margin report at hover and flight operating points"),
+    "reproduce": (
+        "auvblocks.report.reproduce",
+        "run the paper's five scenarios; Tables 3-4, Figs 6-11",
+    ),
+    "margins": (
+        "auvblocks.report.margins",
+        "linear margin report at hover and flight operating points",
+    ),
     "sweep": ("auvblocks.campaign.sweep", "fault campaigns and Monte Carlo on an Executor"),
 }
 

@@ -36,8 +36,6 @@ unsaturated point does not see; :func:`saturation_describing_function` gives
 the describing-function view of it.
 """
 
-# ruff: noqa: N803, N806
-
 from __future__ import annotations
 
 import warnings
@@ -50,17 +48,34 @@ from numpy.typing import NDArray
 
 from .._checks import choice, real
 from ..blocks.allocation import FAULT_STATES, fault_state
-from ..blocks.main_thruster import HoldReference, SurgeLoop
-from ..sim.diagram import LOOP_SIGNALS, break_loop, closed_loop, cut_input_name
-from ..exceptions import ParameterError, SignalError, TrimError
 from ..blocks.faults import FaultSchedule
+from ..blocks.main_thruster import HoldReference, SurgeLoop
+from ..exceptions import ParameterError, SignalError, TrimError
 from ..model.params import Gains, Vehicle, paper_gains, paper_vehicle
+from ..sim.diagram import LOOP_SIGNALS, break_loop, closed_loop, cut_input_name
 
-__all__ = ["KINDS", "FAULT_NAMES", "LOOPS", "MIMO_LOOP", "analysis_diagram", "OperatingPoint",
-           "operating_point", "linearize", "Pole", "pole_table", "pole_table_markdown",
-           "loop_transfer", "loop_transfers", "LoopMargins", "loop_margins", "default_omega",
-           "available_loops", "saturation_describing_function", "frequency_response",
-           "diagram_fault_state"]
+__all__ = [
+    "KINDS",
+    "FAULT_NAMES",
+    "LOOPS",
+    "MIMO_LOOP",
+    "analysis_diagram",
+    "OperatingPoint",
+    "operating_point",
+    "linearize",
+    "Pole",
+    "pole_table",
+    "pole_table_markdown",
+    "loop_transfer",
+    "loop_transfers",
+    "LoopMargins",
+    "loop_margins",
+    "default_omega",
+    "available_loops",
+    "saturation_describing_function",
+    "frequency_response",
+    "diagram_fault_state",
+]
 
 KINDS = ("hover", "flight")
 #: fault state delta -> the name FaultSchedule uses
@@ -80,6 +95,7 @@ def default_omega() -> NDArray[np.float64]:
 
 # --------------------------------------------------------------------------- diagrams
 
+
 def _check_depth(depth) -> float:
     d = real(depth, "depth")
     if d < 0:
@@ -87,15 +103,23 @@ def _check_depth(depth) -> float:
     return d
 
 
-def analysis_diagram(*, kind: str = "hover", speed: float | None = None, depth: float = 50.0,
-                     fault: int = 0, controller: str = "baseline",
-                     allocation: str = "fault_tolerant",
-                     actuator_model: str = "filter_then_saturate",
-                     vehicle: Vehicle | None = None, gains: Gains | None = None,
-                     coriolis: str = "zero", restoring: str = "zero",
-                     surface_authority: str = "constant",
-                     surge_loop: SurgeLoop | None = None,
-                     name: str | None = None) -> ct.InterconnectedSystem:
+def analysis_diagram(
+    *,
+    kind: str = "hover",
+    speed: float | None = None,
+    depth: float = 50.0,
+    fault: int = 0,
+    controller: str = "baseline",
+    allocation: str = "fault_tolerant",
+    actuator_model: str = "filter_then_saturate",
+    vehicle: Vehicle | None = None,
+    gains: Gains | None = None,
+    coriolis: str = "zero",
+    restoring: str = "zero",
+    surface_authority: str = "constant",
+    surge_loop: SurgeLoop | None = None,
+    name: str | None = None,
+) -> ct.InterconnectedSystem:
     """The Figure 5 closed loop set up for trimming and linearisation.
 
     Parameters
@@ -134,25 +158,34 @@ def analysis_diagram(*, kind: str = "hover", speed: float | None = None, depth: 
     loop = None
     if kind == "flight":
         if speed is None or real(speed, "speed") <= 0:
-            raise ParameterError(f"flight needs speed > 0 m/s, got speed = {speed!r}; "
-                                 "use kind='hover' for speed 0")
+            raise ParameterError(
+                f"flight needs speed > 0 m/s, got speed = {speed!r}; use kind='hover' for speed 0"
+            )
         speed = float(speed)
         loop = SurgeLoop(speed=speed) if surge_loop is None else surge_loop
         if abs(loop.speed - speed) > 1e-12:
-            raise ParameterError(f"surge_loop.speed = {loop.speed} m/s differs from "
-                                 f"speed = {speed} m/s")
+            raise ParameterError(
+                f"surge_loop.speed = {loop.speed} m/s differs from speed = {speed} m/s"
+            )
     elif speed is not None and real(speed, "speed") != 0:
         raise ParameterError(f"hover has speed 0, got speed = {speed!r}; use kind='flight'")
     vehicle = paper_vehicle() if vehicle is None else vehicle
     gains = paper_gains() if gains is None else gains
-    return closed_loop(controller=controller, allocation=allocation,
-                       actuator_model=actuator_model, vehicle=vehicle, gains=gains,
-                       reference=HoldReference(depth),
-                       faults=FaultSchedule(FAULT_NAMES[delta], 0.0), coriolis=coriolis,
-                       restoring=restoring,
-                       main_thruster=loop, surface_authority=surface_authority,
-                       remove_failed=True,
-                       name=name or f"{controller}_{kind}_d{delta}")
+    return closed_loop(
+        controller=controller,
+        allocation=allocation,
+        actuator_model=actuator_model,
+        vehicle=vehicle,
+        gains=gains,
+        reference=HoldReference(depth),
+        faults=FaultSchedule(FAULT_NAMES[delta], 0.0),
+        coriolis=coriolis,
+        restoring=restoring,
+        main_thruster=loop,
+        surface_authority=surface_authority,
+        remove_failed=True,
+        name=name or f"{controller}_{kind}_d{delta}",
+    )
 
 
 def _block_names(diagram) -> list[str]:
@@ -174,6 +207,7 @@ def diagram_fault_state(diagram) -> int:
 
 
 # --------------------------------------------------------------------------- trim
+
 
 @dataclass(frozen=True, eq=False)
 class OperatingPoint:
@@ -228,25 +262,36 @@ class OperatingPoint:
 
     def summary(self) -> str:
         """A one-paragraph description."""
-        return (f"{self.kind} at {self.depth:g} m, u = {self.speed:g} m/s, fault state "
-                f"{self.fault} ({FAULT_STATES[self.fault][0]}): theta = "
-                f"{np.degrees(self.output('theta')):.4g} deg, w = {self.output('w'):.3g} m/s, "
-                f"[F_f, F_a, M_y] = [{self.output('F_f'):.4g}, {self.output('F_a'):.4g}, "
-                f"{self.output('M_y'):.4g}]; residual {self.residual:.2e}")
+        return (
+            f"{self.kind} at {self.depth:g} m, u = {self.speed:g} m/s, fault state "
+            f"{self.fault} ({FAULT_STATES[self.fault][0]}): theta = "
+            f"{np.degrees(self.output('theta')):.4g} deg, w = {self.output('w'):.3g} m/s, "
+            f"[F_f, F_a, M_y] = [{self.output('F_f'):.4g}, {self.output('F_a'):.4g}, "
+            f"{self.output('M_y'):.4g}]; residual {self.residual:.2e}"
+        )
 
 
 def _classify_states(A: NDArray, B: NDArray, f0: NDArray, tol: float = 1e-10):
     """Split the states into constant ones, ignorable ones and the rest (indices)."""
     n = A.shape[0]
     scale = max(1.0, float(np.abs(A).max()))
-    const = {i for i in range(n) if np.all(np.abs(A[i]) <= tol * scale)
-             and np.all(np.abs(B[i]) <= tol * scale) and abs(f0[i]) <= tol * scale}
+    const = {
+        i
+        for i in range(n)
+        if np.all(np.abs(A[i]) <= tol * scale)
+        and np.all(np.abs(B[i]) <= tol * scale)
+        and abs(f0[i]) <= tol * scale
+    }
     ign: set[int] = set()
     while True:
-        new = {j for j in range(n) if j not in ign and j not in const
-               and all(abs(A[i, j]) <= tol * scale for i in range(n)
-                       if i != j and i not in ign)
-               and abs(A[j, j]) <= tol * scale}
+        new = {
+            j
+            for j in range(n)
+            if j not in ign
+            and j not in const
+            and all(abs(A[i, j]) <= tol * scale for i in range(n) if i != j and i not in ign)
+            and abs(A[j, j]) <= tol * scale
+        }
         if not new:
             break
         ign |= new
@@ -258,17 +303,27 @@ def _solve_trim(diagram, x0, u0, fixed, free):
         # python-control 0.10.2 counts every output as a constraint when
         # deriv_indices is given without outputs (it then uses none of them);
         # the problem solved is square (free states = constrained derivatives).
-        warnings.filterwarnings("ignore", message="number of constraints",
-                                category=UserWarning)
-        return ct.find_operating_point(diagram, x0, u0, state_indices=fixed,
-                                       input_indices=list(range(diagram.ninputs)),
-                                       deriv_indices=free, return_result=True,
-                                       root_kwargs={"options": {"xtol": 1e-13}})
+        warnings.filterwarnings("ignore", message="number of constraints", category=UserWarning)
+        return ct.find_operating_point(
+            diagram,
+            x0,
+            u0,
+            state_indices=fixed,
+            input_indices=list(range(diagram.ninputs)),
+            deriv_indices=free,
+            return_result=True,
+            root_kwargs={"options": {"xtol": 1e-13}},
+        )
 
 
-def operating_point(diagram: ct.InterconnectedSystem, kind: str = "hover",
-                    depth: float = 50.0, speed: float | None = None, *,
-                    tol: float = 1e-7) -> OperatingPoint:
+def operating_point(
+    diagram: ct.InterconnectedSystem,
+    kind: str = "hover",
+    depth: float = 50.0,
+    speed: float | None = None,
+    *,
+    tol: float = 1e-7,
+) -> OperatingPoint:
     """Hover or level flight of a closed-loop diagram, by ``ct.find_operating_point``.
 
     Parameters
@@ -306,10 +361,12 @@ def operating_point(diagram: ct.InterconnectedSystem, kind: str = "hover",
         if speed is not None and real(speed, "speed") <= 0:
             raise ParameterError(f"flight needs speed > 0 m/s, got speed = {speed!r}")
         if "main_thruster" not in _block_names(diagram):
-            raise TrimError("level flight needs a surge force, and diagram "
-                            f"{diagram.name!r} has no main thruster; build it with "
-                            "analysis_diagram(kind='flight', speed=...) or "
-                            "closed_loop(main_thruster=SurgeLoop(speed))")
+            raise TrimError(
+                "level flight needs a surge force, and diagram "
+                f"{diagram.name!r} has no main thruster; build it with "
+                "analysis_diagram(kind='flight', speed=...) or "
+                "closed_loop(main_thruster=SurgeLoop(speed))"
+            )
     labels = tuple(diagram.state_labels)
     x0 = np.zeros(diagram.nstates)
     u0 = np.zeros(diagram.ninputs)
@@ -318,10 +375,12 @@ def operating_point(diagram: ct.InterconnectedSystem, kind: str = "hover",
             x0[labels.index(name)] = value
     zd = [_output(diagram, x0, u0, "z_d", t) for t in (0.0, 1e4)]
     if any(abs(z - depth) > 1e-9 * max(1.0, depth) for z in zd):
-        raise TrimError(f"the diagram's reference must hold z_d = {depth} m at all times to "
-                        f"trim; it gives z_d(0) = {zd[0]:g} m and z_d(1e4 s) = {zd[1]:g} m. "
-                        "Build it with analysis_diagram(depth=...) or "
-                        "closed_loop(reference=HoldReference(depth))")
+        raise TrimError(
+            f"the diagram's reference must hold z_d = {depth} m at all times to "
+            f"trim; it gives z_d(0) = {zd[0]:g} m and z_d(1e4 s) = {zd[1]:g} m. "
+            "Build it with analysis_diagram(depth=...) or "
+            "closed_loop(reference=HoldReference(depth))"
+        )
     delta = diagram_fault_state(diagram)
     # States held fixed are classified where the dynamics are evaluated: first at the
     # guess, then again at the solution (a state ignorable at the guess, e.g. phi with
@@ -330,8 +389,9 @@ def operating_point(diagram: ct.InterconnectedSystem, kind: str = "hover",
     fixed: list[int] = []
     for _ in range(4):
         lin_k = diagram.linearize(x, u)
-        const, ign = _classify_states(np.asarray(lin_k.A), np.asarray(lin_k.B),
-                                      diagram.dynamics(0.0, x, u))
+        const, ign = _classify_states(
+            np.asarray(lin_k.A), np.asarray(lin_k.B), diagram.dynamics(0.0, x, u)
+        )
         new_fixed = sorted(set(const) | set(ign))
         if new_fixed == fixed:
             break
@@ -346,13 +406,16 @@ def operating_point(diagram: ct.InterconnectedSystem, kind: str = "hover",
         extra = ""
         if "X_main" in diagram.output_labels:
             X = _output(diagram, x, u, "X_main")
-            extra = f"; the main thruster gives X_main = {X:.4g} N at u = " \
-                    f"{x[labels.index('plant_u')]:.4g} m/s"
+            extra = (
+                f"; the main thruster gives X_main = {X:.4g} N at u = "
+                f"{x[labels.index('plant_u')]:.4g} m/s"
+            )
         raise TrimError(
             f"could not trim {diagram.name!r} for {kind} at depth {depth} m"
             f"{'' if speed is None else f', speed {speed} m/s'}: the constraint "
             f"d({labels[worst]})/dt = 0 is missed by {f[worst]:.3g} (tolerance {tol:g}; "
-            f"solver: {' '.join(res.result.message.split())}){extra}")
+            f"solver: {' '.join(res.result.message.split())}){extra}"
+        )
     y = np.asarray(diagram.output(0.0, x, u), float)
     out_labels = tuple(diagram.output_labels)
     drift = {labels[i]: float(f[i]) for i in ign}
@@ -362,26 +425,44 @@ def operating_point(diagram: ct.InterconnectedSystem, kind: str = "hover",
         if moving:
             raise TrimError(f"{diagram.name!r} does not hover: it drifts with {moving}")
     else:
-        turning = {k: v for k, v in drift.items()
-                   if k not in ("plant_x", "plant_y", "plant_psi") and abs(v) > 1e-6}
+        turning = {
+            k: v
+            for k, v in drift.items()
+            if k not in ("plant_x", "plant_y", "plant_psi") and abs(v) > 1e-6
+        }
         if turning:
             raise TrimError(
                 f"{diagram.name!r} has no level flight at u = {u_op:.4g} m/s: at the closest "
                 f"point it drifts with {turning}; nothing in the diagram holds these "
-                "states (no controller or restoring force acts on them)")
+                "states (no controller or restoring force acts on them)"
+            )
         if "X_main" in out_labels:
             X = float(y[out_labels.index("X_main")])
             if abs(X) >= _surge_limit(diagram) * (1 - 1e-9):
-                raise TrimError(f"level flight at {u_op:.4g} m/s needs more thrust than the "
-                                f"main thruster's limit (X_main = {X:.4g} N)")
+                raise TrimError(
+                    f"level flight at {u_op:.4g} m/s needs more thrust than the "
+                    f"main thruster's limit (X_main = {X:.4g} N)"
+                )
         if speed is not None and abs(u_op - speed) > 1e-6 * max(1.0, speed):
-            raise TrimError(f"the diagram's surge loop holds u = {u_op:.6g} m/s, not the "
-                            f"requested speed = {speed} m/s")
-    return OperatingPoint(kind=kind, speed=u_op, depth=float(y[out_labels.index("z")]),
-                          fault=delta, states=x, inputs=u, outputs=y, state_labels=labels,
-                          input_labels=tuple(diagram.input_labels), output_labels=out_labels,
-                          residual=residual, fixed=tuple(labels[i] for i in fixed),
-                          drift=drift)
+            raise TrimError(
+                f"the diagram's surge loop holds u = {u_op:.6g} m/s, not the "
+                f"requested speed = {speed} m/s"
+            )
+    return OperatingPoint(
+        kind=kind,
+        speed=u_op,
+        depth=float(y[out_labels.index("z")]),
+        fault=delta,
+        states=x,
+        inputs=u,
+        outputs=y,
+        state_labels=labels,
+        input_labels=tuple(diagram.input_labels),
+        output_labels=out_labels,
+        residual=residual,
+        fixed=tuple(labels[i] for i in fixed),
+        drift=drift,
+    )
 
 
 def _surge_limit(diagram) -> float:
@@ -392,18 +473,32 @@ def _surge_limit(diagram) -> float:
 
 # --------------------------------------------------------------------------- linearisation
 
-def _drop_states(sys: ct.StateSpace, names: Sequence[str], name: str | None = None
-                 ) -> ct.StateSpace:
+
+def _drop_states(
+    sys: ct.StateSpace, names: Sequence[str], name: str | None = None
+) -> ct.StateSpace:
     labels = list(sys.state_labels)
     keep = [i for i, s in enumerate(labels) if s not in set(names)]
     A, B, C, D = (np.asarray(m) for m in (sys.A, sys.B, sys.C, sys.D))
-    return ct.ss(A[np.ix_(keep, keep)], B[keep], C[:, keep], D,
-                 inputs=list(sys.input_labels), outputs=list(sys.output_labels),
-                 states=[labels[i] for i in keep], name=name or sys.name)
+    return ct.ss(
+        A[np.ix_(keep, keep)],
+        B[keep],
+        C[:, keep],
+        D,
+        inputs=list(sys.input_labels),
+        outputs=list(sys.output_labels),
+        states=[labels[i] for i in keep],
+        name=name or sys.name,
+    )
 
 
-def linearize(diagram: ct.InterconnectedSystem, op: OperatingPoint, *, reduce: bool = True,
-              name: str | None = None) -> ct.StateSpace:
+def linearize(
+    diagram: ct.InterconnectedSystem,
+    op: OperatingPoint,
+    *,
+    reduce: bool = True,
+    name: str | None = None,
+) -> ct.StateSpace:
     """``ct.linearize`` of ``diagram`` at ``op``, with every signal name kept.
 
     Parameters
@@ -422,8 +517,9 @@ def linearize(diagram: ct.InterconnectedSystem, op: OperatingPoint, *, reduce: b
     """
     if tuple(diagram.state_labels) != op.state_labels:
         raise ParameterError("op was not found on this diagram: its states differ")
-    lin = ct.linearize(diagram, op.states, op.inputs, copy_names=True,
-                       name=name or f"{diagram.name}_lin")
+    lin = ct.linearize(
+        diagram, op.states, op.inputs, copy_names=True, name=name or f"{diagram.name}_lin"
+    )
     return _drop_states(lin, op.fixed) if reduce else lin
 
 
@@ -460,8 +556,10 @@ def pole_table(sys: ct.StateSpace) -> list[Pole]:
 
 def pole_table_markdown(poles: Sequence[Pole]) -> str:
     """The pole table as Markdown."""
-    lines = ["| pole | damping | natural frequency (rad/s) | time constant (s) |",
-             "|---|---|---|---|"]
+    lines = [
+        "| pole | damping | natural frequency (rad/s) | time constant (s) |",
+        "|---|---|---|---|",
+    ]
     for p in poles:
         v = p.value
         s = f"{v.real:.4g}" + (f" ± {v.imag:.4g}j" if v.imag > 1e-12 else "")
@@ -471,6 +569,7 @@ def pole_table_markdown(poles: Sequence[Pole]) -> str:
 
 
 # --------------------------------------------------------------------------- loops
+
 
 def available_loops(fault: int) -> tuple[str, ...]:
     """Loop names that exist in fault state ``fault`` (a removed actuator has no loop)."""
@@ -487,12 +586,20 @@ def _loop_signals(at) -> tuple[str, ...]:
         return sig
     if sig == MIMO_LOOP:
         return sig
-    raise SignalError(f"unknown loop {at!r}: valid loops are {', '.join(LOOP_SIGNALS)} and "
-                      f"the MIMO loop ['tauc_Z', 'tauc_M']")
+    raise SignalError(
+        f"unknown loop {at!r}: valid loops are {', '.join(LOOP_SIGNALS)} and "
+        f"the MIMO loop ['tauc_Z', 'tauc_M']"
+    )
 
 
-def loop_transfer(diagram_or_options, at="tauc_Z", op: OperatingPoint | None = None,
-                  fault: int | None = None, *, reduce: bool = True) -> ct.StateSpace:
+def loop_transfer(
+    diagram_or_options,
+    at="tauc_Z",
+    op: OperatingPoint | None = None,
+    fault: int | None = None,
+    *,
+    reduce: bool = True,
+) -> ct.StateSpace:
     """The loop transfer L(s) at a named signal, every other loop closed.
 
     Parameters
@@ -534,17 +641,23 @@ def loop_transfer(diagram_or_options, at="tauc_Z", op: OperatingPoint | None = N
     elif hasattr(diagram_or_options, "syslist"):
         diagram = diagram_or_options
     else:
-        raise ParameterError("diagram_or_options must be a diagram or a dict of "
-                             f"analysis_diagram options, got {type(diagram_or_options).__name__}")
+        raise ParameterError(
+            "diagram_or_options must be a diagram or a dict of "
+            f"analysis_diagram options, got {type(diagram_or_options).__name__}"
+        )
     delta = diagram_fault_state(diagram)
     if fault is not None and fault_state(fault) != delta:
-        raise ParameterError(f"fault = {fault!r} but the diagram is in fault state {delta}; "
-                             "pass options instead of a diagram to choose the fault state")
+        raise ParameterError(
+            f"fault = {fault!r} but the diagram is in fault state {delta}; "
+            "pass options instead of a diagram to choose the fault state"
+        )
     removed = _REMOVED_COMMAND[delta]
     if removed in sigs:
-        raise SignalError(f"no loop at {removed!r} in fault state {delta} "
-                          f"({FAULT_STATES[delta][0]}): that actuator is removed; loops in "
-                          f"this state: {', '.join(available_loops(delta))}")
+        raise SignalError(
+            f"no loop at {removed!r} in fault state {delta} "
+            f"({FAULT_STATES[delta][0]}): that actuator is removed; loops in "
+            f"this state: {', '.join(available_loops(delta))}"
+        )
     if op is None:
         kind = "flight" if "main_thruster" in _block_names(diagram) else "hover"
         z_d = _output(diagram, np.zeros(diagram.nstates), np.zeros(diagram.ninputs), "z_d")
@@ -558,16 +671,26 @@ def loop_transfer(diagram_or_options, at="tauc_Z", op: OperatingPoint | None = N
         lin = _drop_states(lin, op.fixed)
     ins = [list(lin.input_labels).index(cut_input_name(s)) for s in sigs]
     outs = [list(lin.output_labels).index(s) for s in sigs]
-    L = ct.ss(np.asarray(lin.A), np.asarray(lin.B)[:, ins], -np.asarray(lin.C)[outs],
-              -np.asarray(lin.D)[np.ix_(outs, ins)], inputs=[cut_input_name(s) for s in sigs],
-              outputs=list(sigs), states=list(lin.state_labels),
-              name="L_" + "_".join(sigs))
+    L = ct.ss(
+        np.asarray(lin.A),
+        np.asarray(lin.B)[:, ins],
+        -np.asarray(lin.C)[outs],
+        -np.asarray(lin.D)[np.ix_(outs, ins)],
+        inputs=[cut_input_name(s) for s in sigs],
+        outputs=list(sigs),
+        states=list(lin.state_labels),
+        name="L_" + "_".join(sigs),
+    )
     return L
 
 
-def loop_transfers(diagram: ct.InterconnectedSystem, op: OperatingPoint,
-                   loops: Sequence[str] | None = None, *, reduce: bool = True
-                   ) -> dict[str, ct.StateSpace]:
+def loop_transfers(
+    diagram: ct.InterconnectedSystem,
+    op: OperatingPoint,
+    loops: Sequence[str] | None = None,
+    *,
+    reduce: bool = True,
+) -> dict[str, ct.StateSpace]:
     """Every loop of ``loops`` from one linearisation of the diagram cut at all of them.
 
     The diagram is cut at every signal the loops name, linearised once at ``op``,
@@ -593,11 +716,13 @@ def loop_transfers(diagram: ct.InterconnectedSystem, op: OperatingPoint,
     loops = list(available_loops(delta) if loops is None else loops)
     wanted = {lp: _loop_signals(lp) for lp in loops}
     removed = _REMOVED_COMMAND[delta]
-    for lp, sigs in wanted.items():
+    for sigs in wanted.values():
         if removed in sigs:
-            raise SignalError(f"no loop at {removed!r} in fault state {delta}: that actuator "
-                              f"is removed; loops in this state: "
-                              f"{', '.join(available_loops(delta))}")
+            raise SignalError(
+                f"no loop at {removed!r} in fault state {delta}: that actuator "
+                f"is removed; loops in this state: "
+                f"{', '.join(available_loops(delta))}"
+            )
     if tuple(diagram.state_labels) != op.state_labels:
         raise ParameterError("op was not found on this diagram: its states differ")
     cuts = [sig for sig in LOOP_SIGNALS if any(sig in v for v in wanted.values())]
@@ -621,13 +746,21 @@ def loop_transfers(diagram: ct.InterconnectedSystem, op: OperatingPoint,
         Bcl = Bc[:, K] + BJE @ Dc[np.ix_(J, K)]
         Ccl = Cc[K] + DKJE @ Cc[J]
         Dcl = Dc[np.ix_(K, K)] + DKJE @ Dc[np.ix_(J, K)]
-        result[lp] = ct.ss(Acl, Bcl, -Ccl, -Dcl, inputs=[cut_input_name(sg) for sg in sigs],
-                           outputs=list(sigs), states=list(lin.state_labels),
-                           name="L_" + "_".join(sigs))
+        result[lp] = ct.ss(
+            Acl,
+            Bcl,
+            -Ccl,
+            -Dcl,
+            inputs=[cut_input_name(sg) for sg in sigs],
+            outputs=list(sigs),
+            states=list(lin.state_labels),
+            name="L_" + "_".join(sigs),
+        )
     return result
 
 
 # --------------------------------------------------------------------------- margins
+
 
 @dataclass(frozen=True)
 class LoopMargins:
@@ -778,8 +911,9 @@ def loop_margins(L: ct.StateSpace, omega: NDArray | None = None) -> LoopMargins:
     notes = []
     pm = wgc = dmargin = None
     if wg:
-        pms = [(float((np.degrees(np.angle(Ljw(w))) + 180.0 + 180.0) % 360.0 - 180.0), w)
-               for w in wg]
+        pms = [
+            (float((np.degrees(np.angle(Ljw(w))) + 180.0 + 180.0) % 360.0 - 180.0), w) for w in wg
+        ]
         pm, wgc = min(pms, key=lambda p: abs(p[0]))
         dmargin = min((np.radians(p) if p > 0 else 0.0) / w for p, w in pms)
     else:
@@ -795,13 +929,23 @@ def loop_margins(L: ct.StateSpace, omega: NDArray | None = None) -> LoopMargins:
     dm, dgm, dpm = _disk_margin_siso(resp)
     if not stable:
         notes.append("closed loop unstable")
-    return LoopMargins(gm_db, pm, _finite(wgc) if wgc is not None else None,
-                       _finite(wpc) if wpc is not None else None,
-                       _finite(dmargin) if dmargin is not None else None,
-                       dm, dgm, dpm, ms, stable, "; ".join(notes))
+    return LoopMargins(
+        gm_db,
+        pm,
+        _finite(wgc) if wgc is not None else None,
+        _finite(wpc) if wpc is not None else None,
+        _finite(dmargin) if dmargin is not None else None,
+        dm,
+        dgm,
+        dpm,
+        ms,
+        stable,
+        "; ".join(notes),
+    )
 
 
 # --------------------------------------------------------------------------- describing function
+
 
 def saturation_describing_function(limit: float, amplitudes) -> NDArray[np.float64]:
     """Describing function N(a) of the symmetric saturation of Eq. 36.
@@ -812,5 +956,6 @@ def saturation_describing_function(limit: float, amplitudes) -> NDArray[np.float
     ``ct.describing_function_response(L, ct.saturation_nonlinearity(limit), amplitudes)``.
     """
     lim = real(limit, "limit", lo=0.0, lo_open=True)
-    return np.real(ct.describing_function(ct.saturation_nonlinearity(lim),
-                                          np.asarray(amplitudes, float)))
+    return np.real(
+        ct.describing_function(ct.saturation_nonlinearity(lim), np.asarray(amplitudes, float))
+    )

@@ -6,19 +6,26 @@ Control*, 2nd ed.; book equation numbers are given in each docstring. Angles in
 python-control, and no function mutates its arguments.
 """
 
-# ruff: noqa: N802, N803, N806  (Fossen's matrix names are upper case)
-
 from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..model import kernels as _k
 from ..exceptions import ParameterError, SingularityError
+from ..model import kernels as _k
 
 __all__ = [
-    "Smtrx", "Rzyx", "Tzyx", "Tzyx_inv", "J", "J_inv", "J_dot", "J_inv_dot",
-    "m2c", "gvect", "PITCH_SINGULARITY_TOL",
+    "Smtrx",
+    "Rzyx",
+    "Tzyx",
+    "Tzyx_inv",
+    "J",
+    "J_inv",
+    "J_dot",
+    "J_inv_dot",
+    "m2c",
+    "gvect",
+    "PITCH_SINGULARITY_TOL",
 ]
 
 #: |cos(theta)| below this is treated as the zyx singularity (|theta| = 90 deg).

@@ -17,8 +17,6 @@ Units and symbols as in :mod:`auvblocks.gnc`; equation numbers are the paper's
 (Macatangay et al. 2023) unless marked Fossen.
 """
 
-# ruff: noqa: N802, N803, N806  (Fossen's matrix names are upper case)
-
 from __future__ import annotations
 
 import numpy as np
@@ -41,10 +39,27 @@ except ImportError:  # pragma: no cover - exercised only without numba
 
 
 __all__ = [
-    "NUMBA", "Smtrx", "Rzyx", "Tzyx", "Tzyx_inv", "J", "J_inv", "J_dot", "J_inv_dot",
-    "m2c", "gvect", "damping_force", "fossen_rhs", "pid_law", "saturation_sum",
-    "saturation_compensation", "saturation_aware_law", "actuator_rhs", "actuator_output",
-    "actuator_forces", "allocate",
+    "NUMBA",
+    "Smtrx",
+    "Rzyx",
+    "Tzyx",
+    "Tzyx_inv",
+    "J",
+    "J_inv",
+    "J_dot",
+    "J_inv_dot",
+    "m2c",
+    "gvect",
+    "damping_force",
+    "fossen_rhs",
+    "pid_law",
+    "saturation_sum",
+    "saturation_compensation",
+    "saturation_aware_law",
+    "actuator_rhs",
+    "actuator_output",
+    "actuator_forces",
+    "allocate",
 ]
 
 
@@ -240,8 +255,7 @@ def damping_force(D_lin, D_quad, nu, v):
 
 
 @jit
-def fossen_rhs(eta, nu, tau, Delta, M, M_inv, D_lin, D_quad, coriolis, restoring,
-               W, B, r_bg, r_bb):
+def fossen_rhs(eta, nu, tau, Delta, M, M_inv, D_lin, D_quad, coriolis, restoring, W, B, r_bg, r_bb):
     """(eta_dot, nu_dot) of M nu_dot + C nu + D nu + g = tau + J^T Delta, eta_dot = J nu.
 
     ``coriolis`` and ``restoring`` are flags: 0 for zero (Table 2), 1 for Fossen's
@@ -257,8 +271,9 @@ def fossen_rhs(eta, nu, tau, Delta, M, M_inv, D_lin, D_quad, coriolis, restoring
 
 
 @jit
-def pid_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, Delta_hat, M, D_lin, D_quad, Kp, Lam, Kd,
-            coriolis):
+def pid_law(
+    eta, nu, eta_d, eta_d_dot, eta_d_ddot, Delta_hat, M, D_lin, D_quad, Kp, Lam, Kd, coriolis
+):
     """Model-based PID of Eq. 3; returns (tau_c, s). See :func:`auvblocks.controllers.pid_law`."""
     Jm = J(eta)
     Ji = J_inv(eta)
@@ -281,8 +296,9 @@ def saturation_sum(F, F_dot, limits, k, lam):
     """Sigma = sum_i k_i exp(lam (F_i^2 - lim_i^2)) 2 lam F_i F_dot_i (Eq. 30)."""
     total = 0.0
     for i in range(F.shape[0]):
-        total += k[i] * np.exp(lam * (F[i] * F[i] - limits[i] * limits[i])) * 2.0 * lam \
-            * F[i] * F_dot[i]
+        total += (
+            k[i] * np.exp(lam * (F[i] * F[i] - limits[i] * limits[i])) * 2.0 * lam * F[i] * F_dot[i]
+        )
     return total
 
 
@@ -293,11 +309,31 @@ def saturation_compensation(s, sigma, eps):
 
 
 @jit
-def saturation_aware_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, Delta_hat, F, F_dot, M, D_lin,
-                         D_quad, Kp, Lam, Kd, coriolis, limits, k, lam, eps):
+def saturation_aware_law(
+    eta,
+    nu,
+    eta_d,
+    eta_d_dot,
+    eta_d_ddot,
+    Delta_hat,
+    F,
+    F_dot,
+    M,
+    D_lin,
+    D_quad,
+    Kp,
+    Lam,
+    Kd,
+    coriolis,
+    limits,
+    k,
+    lam,
+    eps,
+):
     """Eq. 30: Eq. 3 minus J^T s / (|s|^2 + eps) Sigma; returns (tau_c, s)."""
-    tau_c, s = pid_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, Delta_hat, M, D_lin, D_quad, Kp,
-                       Lam, Kd, coriolis)
+    tau_c, s = pid_law(
+        eta, nu, eta_d, eta_d_dot, eta_d_ddot, Delta_hat, M, D_lin, D_quad, Kp, Lam, Kd, coriolis
+    )
     sigma = saturation_sum(F, F_dot, limits, k, lam)
     return tau_c - _mtv(J(eta), saturation_compensation(s, sigma, eps)), s
 

@@ -6,8 +6,6 @@
 field, the value and what was expected.
 """
 
-# ruff: noqa: N815  (Fossen's matrix names)
-
 from __future__ import annotations
 
 import dataclasses
@@ -106,7 +104,9 @@ class Vehicle:
     def __post_init__(self):
         M = _array(self.M, "Vehicle.M", (6, 6))
         if not np.allclose(M, M.T, rtol=0, atol=1e-9 * max(1.0, np.abs(M).max())):
-            raise ParameterError(f"Vehicle.M must be symmetric, got M - M^T max {np.abs(M - M.T).max():.3g}")
+            raise ParameterError(
+                f"Vehicle.M must be symmetric, got M - M^T max {np.abs(M - M.T).max():.3g}"
+            )
         eig = np.linalg.eigvalsh(M)
         if eig.min() <= 0:
             raise ParameterError(

@@ -47,6 +47,20 @@ DELTA_SIGNAL = "delta"
 MAIN_THRUST = "X_main"
 
 __all__ = [
-    "ETA", "NU", "DOF", "TAU", "TAUC", "DELTA", "ETA_D", "ETA_D_DOT", "ETA_D_DDOT",
-    "ACTUATORS", "COMMANDS", "OUTPUTS", "RATES", "HEALTH", "DELTA_SIGNAL", "MAIN_THRUST",
+    "ETA",
+    "NU",
+    "DOF",
+    "TAU",
+    "TAUC",
+    "DELTA",
+    "ETA_D",
+    "ETA_D_DOT",
+    "ETA_D_DDOT",
+    "ACTUATORS",
+    "COMMANDS",
+    "OUTPUTS",
+    "RATES",
+    "HEALTH",
+    "DELTA_SIGNAL",
+    "MAIN_THRUST",
 ]

@@ -17,26 +17,54 @@ from ..blocks.actuators import ACTUATOR_MODELS
 from ..sim.metrics import paper_metrics
 from ..sim.simulate import paper_scenarios, simulate
 
-__all__ = ["PAPER_TABLES", "METRIC_LABELS", "run_scenarios", "format_tables", "reproduce",
-           "add_arguments", "run", "REPORT"]
+__all__ = [
+    "PAPER_TABLES",
+    "METRIC_LABELS",
+    "run_scenarios",
+    "format_tables",
+    "reproduce",
+    "add_arguments",
+    "run",
+    "REPORT",
+]
 
 REPORT = "analysis/proposed_pitch.md"
 
 #: Tables 3 (aft-thruster failure at 50 s) and 4 (control-surface failure at 25 s)
 #: of the paper; None where the paper prints "-" (never settles).
 PAPER_TABLES = {
-    "baseline_aft": dict(depth_settling_s=279.8, depth_rms_m=17.4, pitch_pre_fault_peak_deg=11.9,
-                         pitch_post_fault_peak_deg=18.7, pitch_settling_s=193.0,
-                         pitch_rms_deg=5.7),
-    "proposed_aft": dict(depth_settling_s=226.4, depth_rms_m=17.1, pitch_pre_fault_peak_deg=28.4,
-                         pitch_post_fault_peak_deg=1.8, pitch_settling_s=52.0,
-                         pitch_rms_deg=3.5),
-    "baseline_surface": dict(depth_settling_s=229.3, depth_rms_m=17.9,
-                             pitch_pre_fault_peak_deg=11.9, pitch_post_fault_peak_deg=35.5,
-                             pitch_settling_s=None, pitch_rms_deg=33.5),
-    "proposed_surface": dict(depth_settling_s=221.4, depth_rms_m=16.9,
-                             pitch_pre_fault_peak_deg=28.4, pitch_post_fault_peak_deg=7.1,
-                             pitch_settling_s=37.7, pitch_rms_deg=3.6),
+    "baseline_aft": dict(
+        depth_settling_s=279.8,
+        depth_rms_m=17.4,
+        pitch_pre_fault_peak_deg=11.9,
+        pitch_post_fault_peak_deg=18.7,
+        pitch_settling_s=193.0,
+        pitch_rms_deg=5.7,
+    ),
+    "proposed_aft": dict(
+        depth_settling_s=226.4,
+        depth_rms_m=17.1,
+        pitch_pre_fault_peak_deg=28.4,
+        pitch_post_fault_peak_deg=1.8,
+        pitch_settling_s=52.0,
+        pitch_rms_deg=3.5,
+    ),
+    "baseline_surface": dict(
+        depth_settling_s=229.3,
+        depth_rms_m=17.9,
+        pitch_pre_fault_peak_deg=11.9,
+        pitch_post_fault_peak_deg=35.5,
+        pitch_settling_s=None,
+        pitch_rms_deg=33.5,
+    ),
+    "proposed_surface": dict(
+        depth_settling_s=221.4,
+        depth_rms_m=16.9,
+        pitch_pre_fault_peak_deg=28.4,
+        pitch_post_fault_peak_deg=7.1,
+        pitch_settling_s=37.7,
+        pitch_rms_deg=3.6,
+    ),
 }
 
 METRIC_LABELS = {
@@ -49,8 +77,9 @@ METRIC_LABELS = {
 }
 
 
-def run_scenarios(actuator_model: str = "filter_then_saturate", *, names=None, verbose=False,
-                  **scenario_kwargs):
+def run_scenarios(
+    actuator_model: str = "filter_then_saturate", *, names=None, verbose=False, **scenario_kwargs
+):
     """Simulate the paper's scenarios; returns (responses, metrics, runs) dicts by name."""
     scenarios = paper_scenarios(actuator_model, **scenario_kwargs)
     names = list(scenarios) if names is None else list(names)
@@ -59,12 +88,18 @@ def run_scenarios(actuator_model: str = "filter_then_saturate", *, names=None, v
         resp = simulate(scenarios[name])
         responses[name] = resp
         metrics[name] = paper_metrics(resp)
-        runs[name] = {"wall_time_s": round(resp.wall_time, 3), "rhs_evaluations": int(resp.nfev),
-                      "solver": scenarios[name].solver.method,
-                      "rtol": scenarios[name].solver.rtol}
+        runs[name] = {
+            "wall_time_s": round(resp.wall_time, 3),
+            "rhs_evaluations": int(resp.nfev),
+            "solver": scenarios[name].solver.method,
+            "rtol": scenarios[name].solver.rtol,
+        }
         if verbose:
-            print(f"  {actuator_model:>20}  {name:<17} {resp.wall_time:6.2f} s  "
-                  f"{resp.nfev:7d} RHS evaluations", flush=True)
+            print(
+                f"  {actuator_model:>20}  {name:<17} {resp.wall_time:6.2f} s  "
+                f"{resp.nfev:7d} RHS evaluations",
+                flush=True,
+            )
     return responses, metrics, runs
 
 
@@ -83,11 +118,15 @@ def _diff(a, b):
 def format_tables(metrics: dict, actuator_model: str) -> str:
     """Tables 3 and 4 with computed values, the paper's and (computed - paper)."""
     out = []
-    for table, fault in (("Table 3: aft-thruster failure at t = 50 s", "aft"),
-                         ("Table 4: control-surface failure at t = 25 s", "surface")):
+    for table, fault in (
+        ("Table 3: aft-thruster failure at t = 50 s", "aft"),
+        ("Table 4: control-surface failure at t = 25 s", "surface"),
+    ):
         out.append(f"{table}   [actuator reading: {actuator_model}]")
-        out.append(f"{'metric':<30}{'baseline':>10}{'paper':>8}{'diff':>8}"
-                   f"{'proposed':>11}{'paper':>8}{'diff':>8}")
+        out.append(
+            f"{'metric':<30}{'baseline':>10}{'paper':>8}{'diff':>8}"
+            f"{'proposed':>11}{'paper':>8}{'diff':>8}"
+        )
         for key, label in METRIC_LABELS.items():
             row = f"{label:<30}"
             for ctrl in ("baseline", "proposed"):
@@ -104,8 +143,14 @@ def format_tables(metrics: dict, actuator_model: str) -> str:
     return "\n".join(out)
 
 
-def reproduce(out: str | Path | None = "out", *, readings=ACTUATOR_MODELS, figures=True,
-              verbose=True, **scenario_kwargs) -> dict:
+def reproduce(
+    out: str | Path | None = "out",
+    *,
+    readings=ACTUATOR_MODELS,
+    figures=True,
+    verbose=True,
+    **scenario_kwargs,
+) -> dict:
     """Run the reproduction; print tables, write metrics.json and Figures 6-11 to ``out``.
 
     Returns the JSON document written. The first reading in ``readings`` is the
@@ -113,9 +158,15 @@ def reproduce(out: str | Path | None = "out", *, readings=ACTUATOR_MODELS, figur
     ``"readings"``.
     """
     start = time.perf_counter()
-    doc: dict = {"paper": "Macatangay et al., Electronics 2023, 12, 4495",
-                 "actuator_model": readings[0], "scenarios": {}, "readings": {}, "runs": {},
-                 "paper_tables": PAPER_TABLES, "report": REPORT}
+    doc: dict = {
+        "paper": "Macatangay et al., Electronics 2023, 12, 4495",
+        "actuator_model": readings[0],
+        "scenarios": {},
+        "readings": {},
+        "runs": {},
+        "paper_tables": PAPER_TABLES,
+        "report": REPORT,
+    }
     outdir = Path(out) if out is not None else None
     if outdir is not None:
         outdir.mkdir(parents=True, exist_ok=True)
@@ -143,19 +194,26 @@ def reproduce(out: str | Path | None = "out", *, readings=ACTUATOR_MODELS, figur
     if outdir is not None:
         (outdir / "metrics.json").write_text(json.dumps(doc, indent=2))
     if verbose:
-        print(f"The proposed controller's pitch metrics do not reproduce the paper's; "
-              f"why is written up in {REPORT}.")
+        print(
+            f"The proposed controller's pitch metrics do not reproduce the paper's; "
+            f"why is written up in {REPORT}."
+        )
         if outdir is not None:
-            print(f"Wrote {outdir / 'metrics.json'} and Figures 6-11 to {outdir}/ "
-                  f"in {doc['total_wall_time_s']:.1f} s.")
+            print(
+                f"Wrote {outdir / 'metrics.json'} and Figures 6-11 to {outdir}/ "
+                f"in {doc['total_wall_time_s']:.1f} s."
+            )
     return doc
 
 
 def add_arguments(parser) -> None:
     parser.add_argument("--out", default="out", help="output folder (default: out)")
-    parser.add_argument("--reading", action="append", choices=ACTUATOR_MODELS,
-                        help="actuator reading(s) to run (default: both, "
-                             "filter_then_saturate first)")
+    parser.add_argument(
+        "--reading",
+        action="append",
+        choices=ACTUATOR_MODELS,
+        help="actuator reading(s) to run (default: both, filter_then_saturate first)",
+    )
     parser.add_argument("--no-figures", action="store_true", help="skip Figures 6-11")
 
 

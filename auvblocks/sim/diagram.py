@@ -2,14 +2,12 @@
 
 ::
 
-    reference --eta_d..--> controller --tauc--> allocation --u--> actuators --F--> actuator_map --tau--> plant
-                            ^    ^                   ^ delta        | F, F_dot                           |
-                            |    +-------------------|--------------+                                    |
-                            |                     detector <-- faults (health)                           |
-                            +---------------------------- eta, nu (ideal sensors) -----------------------+
+    reference --eta_d--> controller --tauc--> allocation --u--> actuators --F--> map --tau--> plant
+                          ^    ^                 ^ delta         | F, F_dot                  |
+                          |    +-----------------|---------------+                           |
+                          |                  detector <-- faults (health)                    |
+                          +------------------------ eta, nu (ideal sensors) -----------------+
 """
-
-# ruff: noqa: E501  (the ASCII block diagram in the module docstring)
 
 from __future__ import annotations
 
@@ -26,14 +24,14 @@ from ..blocks.allocation import (
     nominal_allocation,
     pseudo_inverse_allocation,
 )
+from ..blocks.controllers import CONTROLLERS, model_based_pid, saturation_aware_pid
+from ..blocks.faults import FAULTS, FaultSchedule, fault_detector, fault_schedule
 from ..blocks.main_thruster import SurgeLoop, removed_actuator
 from ..blocks.main_thruster import main_thruster as _main_thruster_block
-from ..blocks.controllers import CONTROLLERS, model_based_pid, saturation_aware_pid
-from ..exceptions import ParameterError, SignalError
-from ..blocks.faults import FAULTS, FaultSchedule, fault_detector, fault_schedule
-from ..model.params import Gains, Vehicle, paper_gains, paper_vehicle
 from ..blocks.plant import fossen_plant
 from ..blocks.reference import Trajectory, ramp_reference, reference_block
+from ..exceptions import ParameterError, SignalError
+from ..model.params import Gains, Vehicle, paper_gains, paper_vehicle
 from ..model.signals import (
     ACTUATORS,
     COMMANDS,
@@ -51,8 +49,17 @@ from ..model.signals import (
     TAUC,
 )
 
-__all__ = ["ALLOCATIONS", "DIAGRAM_OUTPUTS", "LOOP_SIGNALS", "diagram_blocks", "closed_loop",
-           "checked_interconnect", "default_allocation", "break_loop", "cut_input_name"]
+__all__ = [
+    "ALLOCATIONS",
+    "DIAGRAM_OUTPUTS",
+    "LOOP_SIGNALS",
+    "diagram_blocks",
+    "closed_loop",
+    "checked_interconnect",
+    "default_allocation",
+    "break_loop",
+    "cut_input_name",
+]
 
 #: Signals at which :func:`break_loop` can cut the diagram: the actuator commands
 #: and the heave and pitch controller outputs.
@@ -61,8 +68,19 @@ LOOP_SIGNALS = ("u_f", "u_a", "u_y", "tauc_Z", "tauc_M")
 ALLOCATIONS = ("nominal", "fault_tolerant", "pseudo_inverse")
 
 #: Outputs of the closed loop, in this order.
-DIAGRAM_OUTPUTS = (ETA + NU + ETA_D + ETA_D_DOT + TAUC + COMMANDS + OUTPUTS + RATES + TAU
-                   + HEALTH + (DELTA_SIGNAL,))
+DIAGRAM_OUTPUTS = (
+    ETA
+    + NU
+    + ETA_D
+    + ETA_D_DOT
+    + TAUC
+    + COMMANDS
+    + OUTPUTS
+    + RATES
+    + TAU
+    + HEALTH
+    + (DELTA_SIGNAL,)
+)
 
 _ALLOCATION_FACTORIES = {
     "nominal": nominal_allocation,
@@ -76,9 +94,15 @@ def default_allocation(controller: str) -> str:
     return "nominal" if controller == "baseline" else "fault_tolerant"
 
 
-def resolve_options(controller: str, allocation: str | None, actuator_model: str,
-                    vehicle: Vehicle | None, gains: Gains | None,
-                    reference: Trajectory | None, faults: FaultSchedule | None):
+def resolve_options(
+    controller: str,
+    allocation: str | None,
+    actuator_model: str,
+    vehicle: Vehicle | None,
+    gains: Gains | None,
+    reference: Trajectory | None,
+    faults: FaultSchedule | None,
+):
     """Check the closed loop's options and fill in the paper's defaults.
 
     Returns (allocation, vehicle, gains, reference, faults). Shared by
@@ -96,20 +120,29 @@ def resolve_options(controller: str, allocation: str | None, actuator_model: str
     return allocation, vehicle, gains, reference, faults
 
 
-def diagram_blocks(*, controller: str = "baseline", allocation: str | None = None,
-                   actuator_model: str = "filter_then_saturate", vehicle: Vehicle | None = None,
-                   gains: Gains | None = None, reference: Trajectory | None = None,
-                   faults: FaultSchedule | None = None, coriolis: str = "zero",
-                   restoring: str = "zero", main_thruster: SurgeLoop | None = None,
-                   surface_authority: str = "constant", remove_failed: bool = False
-                   ) -> dict[str, ct.NonlinearIOSystem]:
+def diagram_blocks(
+    *,
+    controller: str = "baseline",
+    allocation: str | None = None,
+    actuator_model: str = "filter_then_saturate",
+    vehicle: Vehicle | None = None,
+    gains: Gains | None = None,
+    reference: Trajectory | None = None,
+    faults: FaultSchedule | None = None,
+    coriolis: str = "zero",
+    restoring: str = "zero",
+    main_thruster: SurgeLoop | None = None,
+    surface_authority: str = "constant",
+    remove_failed: bool = False,
+) -> dict[str, ct.NonlinearIOSystem]:
     """The blocks of Figure 5, by name, before they are wired.
 
     Parameters are as for :func:`closed_loop`. Use this to swap or re-wire a
     block and pass the list to :func:`checked_interconnect`.
     """
     allocation, vehicle, gains, reference, faults = resolve_options(
-        controller, allocation, actuator_model, vehicle, gains, reference, faults)
+        controller, allocation, actuator_model, vehicle, gains, reference, faults
+    )
     choice(surface_authority, "surface_authority", SURFACE_AUTHORITY_OPTIONS)
     if main_thruster is not None and not isinstance(main_thruster, SurgeLoop):
         raise ParameterError(f"main_thruster must be a SurgeLoop or None, got {main_thruster!r}")
@@ -118,7 +151,8 @@ def diagram_blocks(*, controller: str = "baseline", allocation: str | None = Non
         raise ParameterError(
             "remove_failed=True takes the failed actuator out of the diagram, so it must "
             f"have failed from t = 0; got fault {faults.fault!r} at fault_time = "
-            f"{faults.fault_time} s")
+            f"{faults.fault_time} s"
+        )
     law = model_based_pid if controller == "baseline" else saturation_aware_pid
     blocks = {
         "reference": reference_block(reference),
@@ -130,8 +164,9 @@ def diagram_blocks(*, controller: str = "baseline", allocation: str | None = Non
             blocks[f"act_{which}"] = removed_actuator(which)
         else:
             blocks[f"act_{which}"] = actuator(which, vehicle, model=actuator_model)
-    blocks["actuator_map"] = actuator_map(vehicle, main_thruster=main_thruster is not None,
-                                          surface_authority=surface_authority)
+    blocks["actuator_map"] = actuator_map(
+        vehicle, main_thruster=main_thruster is not None, surface_authority=surface_authority
+    )
     if main_thruster is not None:
         blocks["main_thruster"] = _main_thruster_block(vehicle, main_thruster)
     blocks["plant"] = fossen_plant(vehicle, coriolis=coriolis, restoring=restoring)
@@ -149,25 +184,37 @@ def checked_interconnect(blocks, *, inputs, outputs, name: str = "auv", **kwargs
     """
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        sys = ct.interconnect(list(blocks), inputs=list(inputs), outputs=list(outputs),
-                              name=name, **kwargs)
-    problems = [str(w.message) for w in caught
-                if "unused" in str(w.message).lower() or "unconnected" in str(w.message).lower()]
+        sys = ct.interconnect(
+            list(blocks), inputs=list(inputs), outputs=list(outputs), name=name, **kwargs
+        )
+    problems = [
+        str(w.message)
+        for w in caught
+        if "unused" in str(w.message).lower() or "unconnected" in str(w.message).lower()
+    ]
     if problems:
-        raise SignalError("block diagram has unconnected or unused signals: "
-                          + "; ".join(problems))
+        raise SignalError("block diagram has unconnected or unused signals: " + "; ".join(problems))
     for w in caught:  # anything else python-control had to say goes back out unchanged
         warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     return sys
 
 
-def closed_loop(*, controller: str = "baseline", allocation: str | None = None,
-                actuator_model: str = "filter_then_saturate", vehicle: Vehicle | None = None,
-                gains: Gains | None = None, reference: Trajectory | None = None,
-                faults: FaultSchedule | None = None, coriolis: str = "zero",
-                restoring: str = "zero", main_thruster: SurgeLoop | None = None,
-                surface_authority: str = "constant", remove_failed: bool = False,
-                name: str = "auv") -> ct.InterconnectedSystem:
+def closed_loop(
+    *,
+    controller: str = "baseline",
+    allocation: str | None = None,
+    actuator_model: str = "filter_then_saturate",
+    vehicle: Vehicle | None = None,
+    gains: Gains | None = None,
+    reference: Trajectory | None = None,
+    faults: FaultSchedule | None = None,
+    coriolis: str = "zero",
+    restoring: str = "zero",
+    main_thruster: SurgeLoop | None = None,
+    surface_authority: str = "constant",
+    remove_failed: bool = False,
+    name: str = "auv",
+) -> ct.InterconnectedSystem:
     """The closed loop of Figure 5 as one python-control system.
 
     Parameters
@@ -207,11 +254,20 @@ def closed_loop(*, controller: str = "baseline", allocation: str | None = None,
         ``plant_*``, ``act_f_xi``, ..., ``controller_Delta_hat_*`` (and
         ``main_thruster_surge_int``).
     """
-    blocks = diagram_blocks(controller=controller, allocation=allocation,
-                            actuator_model=actuator_model, vehicle=vehicle, gains=gains,
-                            reference=reference, faults=faults, coriolis=coriolis,
-                            restoring=restoring, main_thruster=main_thruster,
-                            surface_authority=surface_authority, remove_failed=remove_failed)
+    blocks = diagram_blocks(
+        controller=controller,
+        allocation=allocation,
+        actuator_model=actuator_model,
+        vehicle=vehicle,
+        gains=gains,
+        reference=reference,
+        faults=faults,
+        coriolis=coriolis,
+        restoring=restoring,
+        main_thruster=main_thruster,
+        surface_authority=surface_authority,
+        remove_failed=remove_failed,
+    )
     outputs = DIAGRAM_OUTPUTS + ((MAIN_THRUST,) if main_thruster is not None else ())
     return checked_interconnect(blocks.values(), inputs=DELTA, outputs=outputs, name=name)
 
@@ -221,8 +277,9 @@ def cut_input_name(signal: str) -> str:
     return f"{signal}_in"
 
 
-def break_loop(diagram: ct.InterconnectedSystem, at, *, name: str | None = None
-               ) -> ct.InterconnectedSystem:
+def break_loop(
+    diagram: ct.InterconnectedSystem, at, *, name: str | None = None
+) -> ct.InterconnectedSystem:
     """The same diagram with the connection at one or more named signals cut.
 
     Every block that reads ``signal`` reads a new external input
@@ -255,12 +312,12 @@ def break_loop(diagram: ct.InterconnectedSystem, at, *, name: str | None = None
         raise SignalError("at must name at least one signal to cut, got an empty list")
     for sig in at:
         if sig not in LOOP_SIGNALS:
-            raise SignalError(f"cannot cut the loop at {sig!r}: valid loop signals are "
-                              f"{', '.join(LOOP_SIGNALS)}")
+            raise SignalError(
+                f"cannot cut the loop at {sig!r}: valid loop signals are {', '.join(LOOP_SIGNALS)}"
+            )
     syslist = getattr(diagram, "syslist", None)
     if syslist is None:
-        raise SignalError(f"diagram must be an interconnected system, got "
-                          f"{type(diagram).__name__}")
+        raise SignalError(f"diagram must be an interconnected system, got {type(diagram).__name__}")
     blocks, readers = [], {sig: 0 for sig in at}
     for blk in syslist:
         labels = list(blk.input_labels)
@@ -268,13 +325,13 @@ def break_loop(diagram: ct.InterconnectedSystem, at, *, name: str | None = None
             for sig in at:
                 readers[sig] += sig in labels
             blk = blk.copy(name=blk.name, use_prefix_suffix=False)
-            blk.update_names(inputs=[cut_input_name(lab) if lab in at else lab
-                                     for lab in labels])
+            blk.update_names(inputs=[cut_input_name(lab) if lab in at else lab for lab in labels])
         blocks.append(blk)
     unread = [sig for sig, n in readers.items() if n == 0]
     if unread:
         raise SignalError(f"no block of diagram {diagram.name!r} reads {unread}: nothing to cut")
     outputs = list(diagram.output_labels) + [s for s in at if s not in diagram.output_labels]
     inputs = list(diagram.input_labels) + [cut_input_name(s) for s in at]
-    return checked_interconnect(blocks, inputs=inputs, outputs=outputs,
-                                name=name or f"{diagram.name}_cut")
+    return checked_interconnect(
+        blocks, inputs=inputs, outputs=outputs, name=name or f"{diagram.name}_cut"
+    )

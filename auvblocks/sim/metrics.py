@@ -9,8 +9,16 @@ import numpy as np
 
 from ..exceptions import ParameterError
 
-__all__ = ["DEPTH_BAND_M", "PITCH_BAND_DEG", "PaperMetrics", "settling_time", "rms",
-           "peak_abs", "paper_metrics", "signal"]
+__all__ = [
+    "DEPTH_BAND_M",
+    "PITCH_BAND_DEG",
+    "PaperMetrics",
+    "settling_time",
+    "rms",
+    "peak_abs",
+    "paper_metrics",
+    "signal",
+]
 
 #: Settling bands of Section 5.2.
 DEPTH_BAND_M = 0.3
@@ -87,12 +95,15 @@ class PaperMetrics:
     def __str__(self) -> str:
         def f(v, unit):
             return "never" if v is None and "settl" in unit else ("-" if v is None else f"{v:.1f}")
-        rows = [("depth settling (s)", f(self.depth_settling_s, "settl")),
-                ("depth RMS (m)", f(self.depth_rms_m, "")),
-                ("pitch pre-fault peak (deg)", f(self.pitch_pre_fault_peak_deg, "")),
-                ("pitch post-fault peak (deg)", f(self.pitch_post_fault_peak_deg, "")),
-                ("pitch settling (s)", f(self.pitch_settling_s, "settl")),
-                ("pitch RMS (deg)", f(self.pitch_rms_deg, ""))]
+
+        rows = [
+            ("depth settling (s)", f(self.depth_settling_s, "settl")),
+            ("depth RMS (m)", f(self.depth_rms_m, "")),
+            ("pitch pre-fault peak (deg)", f(self.pitch_pre_fault_peak_deg, "")),
+            ("pitch post-fault peak (deg)", f(self.pitch_post_fault_peak_deg, "")),
+            ("pitch settling (s)", f(self.pitch_settling_s, "settl")),
+            ("pitch RMS (deg)", f(self.pitch_rms_deg, "")),
+        ]
         return "\n".join(f"{k:<28} {v:>8}" for k, v in rows)
 
 

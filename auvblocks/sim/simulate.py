@@ -26,16 +26,24 @@ import scipy.integrate
 from .._checks import choice, real
 from ..blocks.actuators import ACTUATOR_MODELS
 from ..blocks.controllers import CONTROLLERS
-from ..sim.diagram import ALLOCATIONS, closed_loop
-from ..exceptions import AuvblocksError, ParameterError, SimulationError
 from ..blocks.faults import FAULTS, FaultSchedule
-from ..sim.compiled import FusedLoop, fused_closed_loop
-from ..model.params import Gains, Vehicle, paper_gains, paper_vehicle
 from ..blocks.plant import CORIOLIS_OPTIONS, RESTORING_OPTIONS
 from ..blocks.reference import Trajectory, ramp_reference
+from ..exceptions import AuvblocksError, ParameterError, SimulationError
+from ..model.params import Gains, Vehicle, paper_gains, paper_vehicle
+from ..sim.compiled import FusedLoop, fused_closed_loop
+from ..sim.diagram import ALLOCATIONS, closed_loop
 
-__all__ = ["Scenario", "SolverOptions", "simulate", "paper_scenarios", "SOLVERS", "PATHS",
-           "event_times", "default_solver"]
+__all__ = [
+    "Scenario",
+    "SolverOptions",
+    "simulate",
+    "paper_scenarios",
+    "SOLVERS",
+    "PATHS",
+    "event_times",
+    "default_solver",
+]
 
 SOLVERS = ("Radau", "BDF", "LSODA", "RK45", "DOP853", "RK23")
 
@@ -63,7 +71,8 @@ class SolverOptions:
         real(self.rtol, "solver.rtol", lo=0.0, lo_open=True, hi=0.1)
         real(self.atol, "solver.atol", lo=0.0, lo_open=True)
         real(self.max_step, "solver.max_step", lo=0.0, lo_open=True) if np.isfinite(
-            self.max_step) else None
+            self.max_step
+        ) else None
 
 
 def default_solver(controller: str) -> SolverOptions:
@@ -188,12 +197,18 @@ class Scenario:
         """
         path = self.path if path is None else choice(path, "path", PATHS)
         build = fused_closed_loop if path == "fused" else closed_loop
-        return build(controller=self.controller, allocation=self.allocation,
-                     actuator_model=self.actuator_model,
-                     vehicle=self.vehicle or paper_vehicle(),
-                     gains=self.gains or paper_gains(), reference=self.trajectory,
-                     faults=self.faults, coriolis=self.coriolis,
-                     restoring=self.restoring, name=self.name)
+        return build(
+            controller=self.controller,
+            allocation=self.allocation,
+            actuator_model=self.actuator_model,
+            vehicle=self.vehicle or paper_vehicle(),
+            gains=self.gains or paper_gains(),
+            reference=self.trajectory,
+            faults=self.faults,
+            coriolis=self.coriolis,
+            restoring=self.restoring,
+            name=self.name,
+        )
 
 
 def paper_scenarios(actuator_model: str = "filter_then_saturate", **kwargs) -> dict[str, Scenario]:
@@ -205,9 +220,12 @@ def paper_scenarios(actuator_model: str = "filter_then_saturate", **kwargs) -> d
         "proposed_aft": ("proposed", "aft", 50.0),
         "proposed_surface": ("proposed", "surface", 25.0),
     }
-    return {name: Scenario(controller=c, fault=f, fault_time=t, actuator_model=actuator_model,
-                           name=name, **kwargs)
-            for name, (c, f, t) in specs.items()}
+    return {
+        name: Scenario(
+            controller=c, fault=f, fault_time=t, actuator_model=actuator_model, name=name, **kwargs
+        )
+        for name, (c, f, t) in specs.items()
+    }
 
 
 def event_times(scenario: Scenario) -> np.ndarray:
@@ -224,8 +242,9 @@ def _segment_grid(a: float, b: float, dt: float) -> np.ndarray:
     return np.concatenate([[a], inner, [b]])
 
 
-def simulate(scenario: Scenario, *, system: ct.NonlinearIOSystem | None = None,
-             disturbance=None) -> ct.TimeResponseData:
+def simulate(
+    scenario: Scenario, *, system: ct.NonlinearIOSystem | None = None, disturbance=None
+) -> ct.TimeResponseData:
     """Simulate a scenario, exactly at its event times.
 
     Parameters
@@ -264,7 +283,7 @@ def simulate(scenario: Scenario, *, system: ct.NonlinearIOSystem | None = None,
     ts, xs, nfev = [], [], 0
     start = time.perf_counter()
 
-    for a, b in zip(events[:-1], events[1:]):
+    for a, b in zip(events[:-1], events[1:], strict=False):
         # The solver evaluates the right-hand side at t = b, which still belongs to this
         # segment: the system is asked for its left limit there (time just before b).
         if fused is not None:
@@ -274,19 +293,29 @@ def simulate(scenario: Scenario, *, system: ct.NonlinearIOSystem | None = None,
 
             def rhs(t, xx, b=b, b_minus=b_minus):
                 return sys.dynamics(t if t < b else b_minus, xx, disturbance(t))
+
         grid = _segment_grid(a, b, scenario.dt)
         try:
             sol = scipy.integrate.solve_ivp(
-                rhs, (a, b), x, method=opts.method, t_eval=grid, rtol=opts.rtol,
-                atol=opts.atol, max_step=opts.max_step)
+                rhs,
+                (a, b),
+                x,
+                method=opts.method,
+                t_eval=grid,
+                rtol=opts.rtol,
+                atol=opts.atol,
+                max_step=opts.max_step,
+            )
         except AuvblocksError as exc:
             raise SimulationError(
                 f"scenario {scenario.name!r}: a block failed in segment [{a}, {b}] s "
-                f"with {opts.method}: {exc}") from exc
+                f"with {opts.method}: {exc}"
+            ) from exc
         if sol.status != 0:
             raise SimulationError(
                 f"scenario {scenario.name!r}: {opts.method} failed in segment [{a}, {b}] s "
-                f"near t = {sol.t[-1] if sol.t.size else a:.9g} s: {sol.message}")
+                f"near t = {sol.t[-1] if sol.t.size else a:.9g} s: {sol.message}"
+            )
         nfev += sol.nfev
         st = np.asarray(sol.t, dtype=float)
         ts.append(st)
@@ -307,20 +336,31 @@ def simulate(scenario: Scenario, *, system: ct.NonlinearIOSystem | None = None,
         # the fault signals are constant on each segment: read them once per segment
         health = np.empty((3, t.size))
         deltas = np.empty(t.size, dtype=np.int64)
-        for (a, b), lo, hi in zip(zip(events[:-1], events[1:]), np.r_[0, first],
-                                  np.r_[first, t.size]):
+        for (a, b), lo, hi in zip(
+            zip(events[:-1], events[1:], strict=False),
+            np.r_[0, first],
+            np.r_[first, t.size],
+            strict=False,
+        ):
             h, d = fused.signals(0.5 * (a + b))
             health[:, lo:hi] = h[:, None]
             deltas[lo:hi] = d
         Y = fused.outputs(t, X, U, signal_times=t_signals, health=health, deltas=deltas)
     else:
-        Y = np.stack([sys.output(tk, X[:, k], U[:, k]) for k, tk in enumerate(t_signals)],
-                     axis=1)
+        Y = np.stack([sys.output(tk, X[:, k], U[:, k]) for k, tk in enumerate(t_signals)], axis=1)
     wall = time.perf_counter() - start
-    resp = ct.TimeResponseData(t, Y, X, U, output_labels=sys.output_labels,
-                               state_labels=sys.state_labels, input_labels=sys.input_labels,
-                               title=f"auvblocks scenario {scenario.name}", sysname=sys.name,
-                               plot_inputs=False)
+    resp = ct.TimeResponseData(
+        t,
+        Y,
+        X,
+        U,
+        output_labels=sys.output_labels,
+        state_labels=sys.state_labels,
+        input_labels=sys.input_labels,
+        title=f"auvblocks scenario {scenario.name}",
+        sysname=sys.name,
+        plot_inputs=False,
+    )
     resp.scenario = scenario
     resp.nfev = nfev
     resp.wall_time = wall
