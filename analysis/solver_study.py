@@ -1,6 +1,6 @@
 """Solver study: accuracy and cost of scipy's integrators on the five paper scenarios.
 
-For each scenario of ``auvblocks.paper_scenarios()`` (fused path, piecewise at the
+For each scenario of ``auvblocks.paper_scenarios()`` (compiled path, piecewise at the
 events) and each method in {RK45, Radau, BDF, LSODA} at rtol in {1e-4, 1e-6, 1e-8}
 (atol = rtol / 100), against a tight-tolerance reference of the same scenario:
 

@@ -19,19 +19,27 @@ from .exceptions import (
     TrimError,
 )
 from .model.params import Gains, Vehicle, paper_gains, paper_vehicle
-from .sim.diagram import closed_loop, diagram_blocks
+from .sim.compiled import compile_loop, compiled_closed_loop
+from .sim.diagram import break_loop, checked_interconnect, closed_loop, diagram_blocks
 from .sim.metrics import PaperMetrics, paper_metrics
-from .sim.simulate import Scenario, SolverOptions, paper_scenarios, simulate
+from .sim.options import LoopOptions
+from .sim.simulate import Scenario, ScenarioResponse, SolverOptions, paper_scenarios, simulate
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "LoopOptions",
     "Scenario",
+    "ScenarioResponse",
     "SolverOptions",
     "simulate",
     "paper_scenarios",
     "closed_loop",
     "diagram_blocks",
+    "checked_interconnect",
+    "break_loop",
+    "compile_loop",
+    "compiled_closed_loop",
     "paper_metrics",
     "PaperMetrics",
     "Vehicle",

@@ -169,10 +169,12 @@ def test_good_delta_accepted(delta, k):
 
 
 @pytest.mark.parametrize("factory", [fault_tolerant_allocation, pseudo_inverse_allocation])
-def test_allocation_block_raises_on_bad_delta(factory):
+def test_allocation_block_gives_nan_for_an_unknown_delta(factory):
+    """No allocation exists for delta = 3: the commands are NaN, never a silent clip
+    (the simulation's finiteness check then names the time and signal)."""
     sys = factory(V)
-    with pytest.raises(ParameterError, match="delta"):
-        sys.output(0.0, [], [10.0, 5.0, 3.0])
+    assert np.all(np.isnan(sys.output(0.0, [], [10.0, 5.0, 3.0])))
+    assert np.all(np.isfinite(sys.output(0.0, [], [10.0, 5.0, 2.0])))
 
 
 # ------------------------------------------------------------------ blocks ---------

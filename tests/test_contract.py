@@ -33,6 +33,7 @@ FACTORIES = [
     ],
     (actuators.thruster, lambda: actuators.thruster("f", V)),
     (actuators.control_surface, lambda: actuators.control_surface(V)),
+    *[(actuators.removed_actuator, lambda w=w: actuators.removed_actuator(w)) for w in "fay"],
     (allocation.actuator_map, lambda: allocation.actuator_map(V)),
     (allocation.fault_tolerant_allocation, lambda: allocation.fault_tolerant_allocation(V)),
     (allocation.nominal_allocation, lambda: allocation.nominal_allocation(V)),
@@ -52,7 +53,10 @@ IDS = [f"{f.__name__}-{k}" for k, (f, _) in enumerate(FACTORIES)]
 SIGNALS = set()
 for _name in sig.__all__:
     _value = getattr(sig, _name)
-    SIGNALS.update([_value] if isinstance(_value, str) else _value)
+    if isinstance(_value, str):
+        SIGNALS.add(_value)
+    elif isinstance(_value, tuple) and all(isinstance(v, str) for v in _value):
+        SIGNALS.update(_value)
 
 DEFAULT_NAME = re.compile(r"^[uyx]\[\d+\]$")
 
@@ -147,11 +151,23 @@ PURE = {
         "fault_state",
         "surface_authority_gain",
     },
-    "controllers": {"pid_law", "saturation_sum", "saturation_compensation", "saturation_aware_law"},
-    "plant": {"coriolis_matrix", "restoring_forces", "fossen_rhs"},
+    "controllers": {
+        "pid_law",
+        "saturation_sum",
+        "saturation_compensation",
+        "saturation_aware_law",
+        "controller_parameters",
+    },
+    "plant": {"coriolis_matrix", "restoring_forces", "fossen_rhs", "plant_parameters"},
     "reference": {"ramp_reference", "smooth_reference"},
     "faults": {"detect"},
-    "diagram": {"diagram_blocks", "checked_interconnect", "default_allocation", "cut_input_name"},
+    "diagram": {
+        "diagram_blocks",
+        "checked_interconnect",
+        "cut_input_name",
+        "loop_options",
+        "diagram_outputs",
+    },
 }
 
 

@@ -21,13 +21,12 @@ from auvblocks.exceptions import ParameterError, SignalError
 from auvblocks.model.params import paper_gains, paper_vehicle
 from auvblocks.model.signals import DELTA, ETA, NU, RATES
 from auvblocks.sim.diagram import (
-    ALLOCATIONS,
     DIAGRAM_OUTPUTS,
     checked_interconnect,
     closed_loop,
-    default_allocation,
     diagram_blocks,
 )
+from auvblocks.sim.options import ALLOCATIONS, default_allocation
 
 V, G = paper_vehicle(), paper_gains()
 CONFIGS = [
@@ -91,8 +90,9 @@ def _idx(labels):
 def test_signals_are_consistent_across_the_blocks(controller, allocation, fault, t):
     """At an arbitrary state, every diagram output equals its block's formula."""
     ref = ramp_reference()
-    sched = FaultSchedule(fault, 10.0)
-    sys = closed_loop(controller=controller, allocation=allocation, reference=ref, faults=sched)
+    sys = closed_loop(
+        controller=controller, allocation=allocation, reference=ref, fault=fault, fault_time=10.0
+    )
     sx, so = _idx(sys.state_labels), _idx(sys.output_labels)
     rng = np.random.default_rng(1)
     x = np.zeros(sys.nstates)
@@ -107,7 +107,7 @@ def test_signals_are_consistent_across_the_blocks(controller, allocation, fault,
     y = sys.output(t, x, np.zeros(6))
     get = lambda *names: np.array([y[so[n]] for n in names])  # noqa: E731
 
-    health = sched.health(t)
+    health = FaultSchedule(fault, 10.0).health(t)
     delta = {(1, 1, 1): 0, (1, 0, 1): 1, (1, 1, 0): 2}[tuple(health.astype(int))]
     np.testing.assert_array_equal(get("health_f", "health_a", "health_y"), health)
     assert get("delta")[0] == delta

@@ -99,5 +99,5 @@ def test_bad_schedules_raise(fault, fault_time, match):
 
 
 def test_schedule_block_rejects_other_types():
-    with pytest.raises(TypeError, match="FaultSchedule"):
+    with pytest.raises(ParameterError, match="FaultSchedule"):
         fault_schedule(("aft", 50.0))

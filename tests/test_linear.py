@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from auvblocks.blocks.actuators import ACTUATOR_MODELS, actuator
-from auvblocks.blocks.main_thruster import HoldReference, SurgeLoop, surge_feedforward
+from auvblocks.blocks.main_thruster import surge_feedforward
+from auvblocks.blocks.reference import HoldReference
 from auvblocks.exceptions import ParameterError, SignalError, TrimError
 from auvblocks.linear import analysis as lin
 from auvblocks.model.params import paper_gains, paper_vehicle
@@ -327,7 +328,7 @@ def test_trim_needs_constant_reference_and_main_thruster():
         lin.operating_point(closed_loop(), "hover", 50.0)
     with pytest.raises(TrimError, match="main thruster"):
         lin.operating_point(lin.analysis_diagram(), "flight", 50.0, 1.0)
-    d = closed_loop(reference=HoldReference(20.0), main_thruster=SurgeLoop(0.5))
+    d = closed_loop(reference=HoldReference(20.0), speed=0.5)
     with pytest.raises(TrimError, match="not the requested speed"):
         lin.operating_point(d, "flight", 20.0, 1.0)
 

@@ -166,8 +166,13 @@ def test_unknown_options_raise(kwargs, match):
         fossen_plant(V, **kwargs)
 
 
-def test_plant_raises_at_the_pitch_singularity():
+def test_pitch_singularity_is_checked_by_the_loop_not_the_block():
+    """The block's kernel carries no per-evaluation check; the loops that integrate it do."""
     from auvblocks.exceptions import SingularityError
+    from auvblocks.sim.compiled import compiled_closed_loop
 
+    loop = compiled_closed_loop()
+    x = np.zeros(loop.nstates)
+    x[loop.state_labels.index("plant_theta")] = -np.pi / 2
     with pytest.raises(SingularityError, match="90"):
-        PLANT.dynamics(0.0, _x(np.r_[0, 0, 0, 0, -np.pi / 2, 0]), np.zeros(12))
+        loop.dynamics(0.0, x, np.zeros(6))

@@ -139,7 +139,7 @@ def test_reference_block(traj):
 
 
 def test_reference_block_rejects_a_non_trajectory():
-    with pytest.raises(TypeError, match="Trajectory"):
+    with pytest.raises(ParameterError, match="Trajectory"):
         reference_block(lambda t: np.zeros(18))
 
 

@@ -5,7 +5,7 @@ solver and tolerances, piecewise at the same event times:
 
 (a) ``diagram``: the ten-block ``ct.interconnect`` through ``ct.input_output_response``,
     one call per segment;
-(b) ``default``: ``auvblocks.sim.simulate(scenario)`` (the fused system);
+(b) ``default``: ``auvblocks.sim.simulate(scenario)`` (the compiled loop);
 (c) ``floor``: the library's kernels as one compiled right-hand side with the reference
     and faults inside it, driven by the same scipy solver (``floor.py``).
 
@@ -33,11 +33,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from floor import simulate_floor  # noqa: E402
 
-from auvblocks.sim.simulate import (
+from auvblocks.sim.simulate import (  # noqa: E402
     Scenario,
-    _segment_grid,
-    event_times,  # noqa: E402
+    event_times,
     paper_scenarios,
+    segment_grid,
     simulate,
 )
 
@@ -59,7 +59,7 @@ def run_diagram(scenario: Scenario):
     x = np.zeros(sys_.nstates)
     ts, xs = [], []
     for a, b in zip(events[:-1], events[1:], strict=False):
-        grid = _segment_grid(a, b, scenario.dt)
+        grid = segment_grid(a, b, scenario.dt)
         resp = ct.input_output_response(
             sys_,
             grid,

@@ -20,6 +20,8 @@ import numpy as np
 from .._checks import choice
 from ..model import kernels as _k
 from ..model.params import Vehicle
+from ..model.signals import ACTUATOR_BY_KEY, ACTUATOR_TABLE
+from ._kernel import BlockKernel, Kind, kernel_system
 
 __all__ = [
     "ACTUATOR_MODELS",
@@ -30,6 +32,7 @@ __all__ = [
     "thruster",
     "control_surface",
     "actuator_blocks",
+    "removed_actuator",
 ]
 
 ACTUATOR_MODELS = ("filter_then_saturate", "saturate_then_filter")
@@ -70,14 +73,6 @@ def actuator_output(xi: float, xi_dot: float, healthy: float, limit: float, mode
     )
 
 
-_KINDS = {
-    # which: (command, output, rate, health, kind)
-    "f": ("u_f", "F_f", "F_f_dot", "health_f", "thruster"),
-    "a": ("u_a", "F_a", "F_a_dot", "health_a", "thruster"),
-    "y": ("u_y", "M_y", "M_y_dot", "health_y", "surface"),
-}
-
-
 def actuator(
     which: str, vehicle: Vehicle, *, model: str = "filter_then_saturate", name: str | None = None
 ) -> ct.NonlinearIOSystem:
@@ -86,10 +81,17 @@ def actuator(
     Parameters
     ----------
     which : {"f", "a", "y"}
+        Which actuator (the keys of :data:`auvblocks.model.signals.ACTUATOR_BY_KEY`).
     vehicle : Vehicle
         Supplies the limit (F_lim or M_lim) and the lag coefficients.
     model : {"filter_then_saturate", "saturate_then_filter"}
         Which reading of Eqs. 36-39 (see the module docstring).
+    name : str, optional
+        Block name; default ``act_<which>``.
+
+    Returns
+    -------
+    ct.NonlinearIOSystem
 
     Notes
     -----
@@ -97,39 +99,126 @@ def actuator(
     ``xi_dot``; outputs ``F_f`` [N], ``F_f_dot`` [N/s]. Likewise ``a`` and
     ``y`` (``M_y`` [N m]). Poles: -4, -20 rad/s (thrusters), -2, -10 (surface).
     """
-    choice(which, "which", tuple(_KINDS))
+    choice(which, "which", tuple(ACTUATOR_BY_KEY))
     choice(model, "actuator_model", ACTUATOR_MODELS)
-    cmd, out, rate, health, kind = _KINDS[which]
-    a1, a2 = vehicle.thruster_tf if kind == "thruster" else vehicle.surface_tf
-    limit = vehicle.F_lim if kind == "thruster" else vehicle.M_lim
-
-    def updfcn(t, x, u, params):
-        return np.array(actuator_rhs(x[0], x[1], u[0], u[1], a1, a2, limit, model))
-
-    def outfcn(t, x, u, params):
-        return np.array(actuator_output(x[0], x[1], u[1], limit, model))
-
-    return ct.nlsys(
-        updfcn,
-        outfcn,
-        inputs=[cmd, health],
-        outputs=[out, rate],
+    act = ACTUATOR_BY_KEY[which]
+    thruster_kind = act.kind == "thruster"
+    a1, a2 = vehicle.thruster_tf if thruster_kind else vehicle.surface_tf
+    limit = vehicle.F_lim if thruster_kind else vehicle.M_lim
+    params = [limit, a1, a2, float(model == "filter_then_saturate")]
+    kernel = BlockKernel(
+        Kind.ACTUATOR, params, actuator_block_output, actuator_block_update, feedthrough=(1,)
+    )
+    return kernel_system(
+        kernel,
+        inputs=[act.command, act.health],
+        outputs=[act.output, act.rate],
         states=["xi", "xi_dot"],
-        name=name or f"act_{which}",
+        name=name or act.block,
     )
 
 
+@_k.jit
+def actuator_block_output(t, x, u, p, w, y):
+    """(F, F_dot) from the filter state; p = [limit, a1, a2, filter_first]."""
+    y[0], y[1] = _k.actuator_output(x[0], x[1], u[1], p[0], p[3] > 0.5)
+
+
+@_k.jit
+def actuator_block_update(t, x, u, p, w, dx):
+    """(xi_dot, xi_ddot) of the lag; p = [limit, a1, a2, filter_first]."""
+    dx[0], dx[1] = _k.actuator_rhs(x[0], x[1], u[0], u[1], p[1], p[2], p[0], p[3] > 0.5)
+
+
+def removed_actuator(which: str, *, name: str | None = None) -> ct.NonlinearIOSystem:
+    """A failed actuator taken out of the diagram: zero output, no states.
+
+    Parameters
+    ----------
+    which : {"f", "a", "y"}
+        Front thruster, aft thruster or control surface.
+    name : str, optional
+        Block name; default ``act_<which>``.
+
+    Returns
+    -------
+    ct.NonlinearIOSystem
+
+    Notes
+    -----
+    Same ports as :func:`actuator` (inputs ``u_<which>``, ``health_<which>``;
+    outputs the force and its rate), so it drops into the diagram in the
+    actuator's place; both outputs are identically zero.
+    """
+    choice(which, "which", tuple(ACTUATOR_BY_KEY))
+    act = ACTUATOR_BY_KEY[which]
+    kernel = BlockKernel(Kind.REMOVED_ACTUATOR, [], removed_actuator_output, feedthrough=False)
+    return kernel_system(
+        kernel,
+        inputs=[act.command, act.health],
+        outputs=[act.output, act.rate],
+        name=name or act.block,
+    )
+
+
+@_k.jit
+def removed_actuator_output(t, x, u, p, w, y):
+    """Both outputs of a removed actuator are zero."""
+    y[0] = 0.0
+    y[1] = 0.0
+
+
 def thruster(which: str, vehicle: Vehicle, **kwargs) -> ct.NonlinearIOSystem:
-    """A vertical tunnel thruster, ``which`` in {"f", "a"} (Eqs. 37-38)."""
+    """A vertical tunnel thruster, ``which`` in {"f", "a"} (Eqs. 37-38).
+
+    Parameters
+    ----------
+    which : {"f", "a"}
+        Front or aft thruster.
+    vehicle : Vehicle
+        Supplies the limit and the lag.
+    **kwargs
+        Passed to :func:`actuator`.
+
+    Returns
+    -------
+    ct.NonlinearIOSystem
+    """
     choice(which, "which", ("f", "a"))
     return actuator(which, vehicle, **kwargs)
 
 
 def control_surface(vehicle: Vehicle, **kwargs) -> ct.NonlinearIOSystem:
-    """The pitch control surface (Eq. 39)."""
+    """The pitch control surface (Eq. 39).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Supplies the limit and the lag.
+    **kwargs
+        Passed to :func:`actuator`.
+
+    Returns
+    -------
+    ct.NonlinearIOSystem
+    """
     return actuator("y", vehicle, **kwargs)
 
 
-def actuator_blocks(vehicle: Vehicle, model: str = "filter_then_saturate"):
-    """The three actuator blocks [front, aft, surface]."""
-    return [actuator(w, vehicle, model=model) for w in ("f", "a", "y")]
+def actuator_blocks(
+    vehicle: Vehicle, model: str = "filter_then_saturate"
+) -> list[ct.NonlinearIOSystem]:
+    """The three actuator blocks [front, aft, surface].
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Supplies limits and lags.
+    model : {"filter_then_saturate", "saturate_then_filter"}
+        Which reading of Eqs. 36-39.
+
+    Returns
+    -------
+    list of ct.NonlinearIOSystem
+    """
+    return [actuator(a.key, vehicle, model=model) for a in ACTUATOR_TABLE]

@@ -12,7 +12,16 @@ from .._checks import choice
 from ..exceptions import ParameterError
 from ..model import kernels as _k
 from ..model.params import Vehicle
-from ..model.signals import COMMANDS, DELTA_SIGNAL, MAIN_THRUST, OUTPUTS, TAU
+from ..model.signals import (
+    COMMANDS,
+    DELTA_SIGNAL,
+    FAULT_STATES,
+    MAIN_THRUST,
+    OUTPUTS,
+    TAU,
+    fault_index,
+)
+from ._kernel import BlockKernel, Kind, kernel_system
 
 __all__ = [
     "FAULT_STATES",
@@ -27,17 +36,11 @@ __all__ = [
     "fault_tolerant_allocation",
     "nominal_allocation",
     "pseudo_inverse_allocation",
+    "ALLOCATION_MATRICES",
 ]
 
 #: How the control surface's moment scales with surge speed (see :func:`actuator_map`).
 SURFACE_AUTHORITY_OPTIONS = ("constant", "speed_squared")
-
-#: delta -> (meaning, index of the failed actuator in [F_f, F_a, M_y] or None)
-FAULT_STATES = {
-    0: ("faultless", None),
-    1: ("aft thruster failed", 1),
-    2: ("control surface failed", 2),
-}
 
 
 def actuator_forces(F, L_f: float, L_a: float) -> NDArray[np.float64]:
@@ -90,7 +93,7 @@ def pseudo_inverse_matrix(delta, L_f: float, L_a: float) -> NDArray[np.float64]:
     """Moore-Penrose allocation pinv(T W(delta)) with the failed actuator's column removed."""
     k = fault_state(delta)
     T = configuration_matrix(L_f, L_a)
-    failed = FAULT_STATES[k][1]
+    failed = fault_index(FAULT_STATES[k][1])
     if failed is not None:
         T = T.copy()
         T[:, failed] = 0.0
@@ -146,68 +149,125 @@ def actuator_map(
     With the defaults the block is exactly Eq. 13.
     """
     choice(surface_authority, "surface_authority", SURFACE_AUTHORITY_OPTIONS)
-    L_f, L_a, ref = vehicle.L_f, vehicle.L_a, vehicle.surface_ref_speed
     inputs = list(OUTPUTS)
+    i_x = i_u = -1
     if main_thruster:
+        i_x = len(inputs)
         inputs.append(MAIN_THRUST)
-    i_u = None
     if surface_authority != "constant":
         i_u = len(inputs)
         inputs.append("u")
-    i_x = 3 if main_thruster else None
-
-    def outfcn(t, x, u, params):
-        F = u[:3]
-        if i_u is not None:
-            F = np.array(
-                [F[0], F[1], F[2] * surface_authority_gain(u[i_u], ref, surface_authority)]
-            )
-        tau = actuator_forces(F, L_f, L_a)
-        if i_x is not None:
-            tau[0] = u[i_x]
-        return tau
-
-    return ct.nlsys(None, outfcn, inputs=inputs, outputs=list(TAU), name=name)
+    params = [vehicle.L_f, vehicle.L_a, vehicle.surface_ref_speed, i_x, i_u]
+    kernel = BlockKernel(Kind.ACTUATOR_MAP, params, actuator_map_output)
+    return kernel_system(kernel, inputs=inputs, outputs=TAU, name=name)
 
 
-def _switched_allocation(matrix_of, vehicle, name):
-    L_f, L_a = vehicle.L_f, vehicle.L_a
-    mats = {k: matrix_of(k, L_f, L_a) for k in FAULT_STATES}
+@_k.jit
+def actuator_map_output(t, x, u, p, w, y):
+    """Eq. 13; p = [L_f, L_a, surface reference speed, index of X_main, index of u]."""
+    i_x, i_u = int(p[3]), int(p[4])
+    M_y = u[2]
+    if i_u >= 0:
+        ratio = u[i_u] / p[2]
+        M_y = M_y * ratio**2
+    tau = _k.actuator_forces(u[0], u[1], M_y, p[0], p[1])
+    for i in range(6):
+        y[i] = tau[i]
+    if i_x >= 0:
+        y[0] = u[i_x]
 
-    def outfcn(t, x, u, params):
-        return _k.allocate(mats[fault_state(u[2])], float(u[0]), float(u[1]))
 
-    return ct.nlsys(
-        None, outfcn, inputs=["tauc_Z", "tauc_M", DELTA_SIGNAL], outputs=list(COMMANDS), name=name
+@_k.jit
+def allocation_output(t, x, u, p, w, y):
+    """u_cmd = B_bar(delta) [tauc_Z, tauc_M]; p holds B_bar(0), B_bar(1), B_bar(2) (3x3x2)."""
+    d = u[2]
+    if not (d == 0.0 or d == 1.0 or d == 2.0):
+        for i in range(3):
+            y[i] = np.nan
+        return
+    k = int(d)
+    B = p[6 * k : 6 * k + 6].reshape((3, 2))
+    for i in range(3):
+        y[i] = B[i, 0] * u[0] + B[i, 1] * u[1]
+
+
+#: allocation name -> B_bar(delta) for delta = 0, 1, 2
+ALLOCATION_MATRICES = {
+    "nominal": lambda delta, L_f, L_a: allocation_matrix(0, L_f, L_a),
+    "fault_tolerant": allocation_matrix,
+    "pseudo_inverse": pseudo_inverse_matrix,
+}
+
+
+def _switched_allocation(method: str, vehicle: Vehicle, name: str) -> ct.NonlinearIOSystem:
+    matrix_of = ALLOCATION_MATRICES[method]
+    mats = [matrix_of(k, vehicle.L_f, vehicle.L_a) for k in sorted(FAULT_STATES)]
+    kernel = BlockKernel(
+        Kind.ALLOCATION, np.concatenate([m.ravel() for m in mats]), allocation_output
+    )
+    return kernel_system(
+        kernel, inputs=["tauc_Z", "tauc_M", DELTA_SIGNAL], outputs=COMMANDS, name=name
     )
 
 
-def fault_tolerant_allocation(vehicle: Vehicle, *, name: str = "allocation"):
+def fault_tolerant_allocation(
+    vehicle: Vehicle, *, name: str = "allocation"
+) -> ct.NonlinearIOSystem:
     """u = B_bar(delta) [tauc_Z, tauc_M], switched by the ``delta`` input (Eq. 18).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Supplies L_f and L_a.
+    name : str
+        Block name.
+
+    Returns
+    -------
+    ct.NonlinearIOSystem
 
     Notes
     -----
     inputs ``tauc_Z`` [N], ``tauc_M`` [N m], ``delta`` [-]; outputs ``u_f``,
-    ``u_a`` [N], ``u_y`` [N m]. A delta other than 0, 1, 2 raises ParameterError.
+    ``u_a`` [N], ``u_y`` [N m]. A ``delta`` other than 0, 1 or 2 (the detector
+    makes only those) gives NaN commands: there is no allocation for it.
     """
-    return _switched_allocation(allocation_matrix, vehicle, name)
+    return _switched_allocation("fault_tolerant", vehicle, name)
 
 
-def pseudo_inverse_allocation(vehicle: Vehicle, *, name: str = "allocation"):
-    """u = pinv(T W(delta)) [tauc_Z, tauc_M]: the least-norm alternative to Eq. 18."""
-    return _switched_allocation(pseudo_inverse_matrix, vehicle, name)
+def pseudo_inverse_allocation(
+    vehicle: Vehicle, *, name: str = "allocation"
+) -> ct.NonlinearIOSystem:
+    """u = pinv(T W(delta)) [tauc_Z, tauc_M]: the least-norm alternative to Eq. 18.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Supplies L_f and L_a.
+    name : str
+        Block name.
+
+    Returns
+    -------
+    ct.NonlinearIOSystem
+    """
+    return _switched_allocation("pseudo_inverse", vehicle, name)
 
 
-def nominal_allocation(vehicle: Vehicle, *, name: str = "allocation"):
+def nominal_allocation(vehicle: Vehicle, *, name: str = "allocation") -> ct.NonlinearIOSystem:
     """The fixed faultless allocation B_bar(0) of Eq. 14 (the baseline's).
 
     It has a ``delta`` input, like the switched allocations, and ignores it.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Supplies L_f and L_a.
+    name : str
+        Block name.
+
+    Returns
+    -------
+    ct.NonlinearIOSystem
     """
-    B0 = allocation_matrix(0, vehicle.L_f, vehicle.L_a)
-
-    def outfcn(t, x, u, params):
-        return _k.allocate(B0, float(u[0]), float(u[1]))
-
-    return ct.nlsys(
-        None, outfcn, inputs=["tauc_Z", "tauc_M", DELTA_SIGNAL], outputs=list(COMMANDS), name=name
-    )
+    return _switched_allocation("nominal", vehicle, name)

@@ -13,6 +13,7 @@ from ..model import gnc
 from ..model import kernels as _k
 from ..model.params import Gains, Vehicle
 from ..model.signals import DOF, ETA, ETA_D, ETA_D_DDOT, ETA_D_DOT, NU, OUTPUTS, RATES, TAUC
+from ._kernel import BlockKernel, Kind, kernel_system
 
 __all__ = [
     "pid_law",
@@ -152,14 +153,126 @@ def saturation_aware_law(
 _IN = list(ETA + NU + ETA_D + ETA_D_DOT + ETA_D_DDOT)
 
 
-def _split(u):
-    return u[0:6], u[6:12], u[12:18], u[18:24], u[24:30]
+def controller_parameters(
+    vehicle: Vehicle, gains: Gains, coriolis: str, proposed: bool
+) -> NDArray[np.float64]:
+    """The controller kernel's parameters.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The controller's model of the hull (M, D) and the actuator limits.
+    gains : Gains
+        Kp, Lambda, Kd, gamma and the saturation terms' k, lambda, eps.
+    coriolis : {"zero", "m2c"}
+        Whether the law includes C(nu).
+    proposed : bool
+        Eq. 30 (True) or Eq. 3 (False).
+
+    Returns
+    -------
+    (77,) array
+        M (36), D_lin, D_quad, Kp, Lambda, Kd (6 each), then coriolis flag, gamma,
+        proposed flag, limits (3), k (3), lambda, eps.
+    """
+    choice(coriolis, "coriolis", CORIOLIS_OPTIONS)
+    return np.concatenate(
+        [
+            vehicle.M.ravel(),
+            vehicle.D_lin,
+            vehicle.D_quad,
+            gains.Kp,
+            gains.Lambda,
+            gains.Kd,
+            [float(coriolis == "m2c"), gains.gamma, float(proposed)],
+            vehicle.limits,
+            gains.k,
+            [gains.lam, gains.eps],
+        ]
+    )
+
+
+@_k.jit
+def controller_output(t, x, u, p, w, y):
+    """tau_c of Eq. 3 or Eq. 30; leaves s in w[0:6] for :func:`controller_update`."""
+    M = p[0:36].reshape((6, 6))
+    coriolis = int(p[66])
+    if p[68] > 0.5:
+        tau_c, s = _k.saturation_aware_law(
+            u[0:6],
+            u[6:12],
+            u[12:18],
+            u[18:24],
+            u[24:30],
+            x,
+            u[30:33],
+            u[33:36],
+            M,
+            p[36:42],
+            p[42:48],
+            p[48:54],
+            p[54:60],
+            p[60:66],
+            coriolis,
+            p[69:72],
+            p[72:75],
+            p[75],
+            p[76],
+        )
+    else:
+        tau_c, s = _k.pid_law(
+            u[0:6],
+            u[6:12],
+            u[12:18],
+            u[18:24],
+            u[24:30],
+            x,
+            M,
+            p[36:42],
+            p[42:48],
+            p[48:54],
+            p[54:60],
+            p[60:66],
+            coriolis,
+        )
+    for i in range(6):
+        y[i] = tau_c[i]
+        w[i] = s[i]
+
+
+@_k.jit
+def controller_update(t, x, u, p, w, dx):
+    """Delta_hat_dot = gamma s (Eq. 4), with s from :func:`controller_output`."""
+    for i in range(6):
+        dx[i] = p[67] * w[i]
+
+
+def _controller(vehicle, gains, coriolis, proposed, name):
+    params = controller_parameters(vehicle, gains, coriolis, proposed)
+    kernel = BlockKernel(Kind.CONTROLLER, params, controller_output, controller_update, nwork=6)
+    inputs = _IN + list(OUTPUTS + RATES) if proposed else _IN
+    return kernel_system(kernel, inputs=inputs, outputs=TAUC, states=_DELTA_HAT, name=name)
 
 
 def model_based_pid(
     vehicle: Vehicle, gains: Gains, *, coriolis: str = "zero", name: str = "controller"
 ) -> ct.NonlinearIOSystem:
     """The baseline controller: model-based PID of Eq. 3 with Delta_hat_dot = gamma s (Eq. 4).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The controller's model of the hull.
+    gains : Gains
+        The gains of Table 2 (``paper_gains()``) or others.
+    coriolis : {"zero", "m2c"}
+        Whether the law includes C(nu) nu_r.
+    name : str
+        Block name.
+
+    Returns
+    -------
+    ct.NonlinearIOSystem
 
     Notes
     -----
@@ -170,26 +283,28 @@ def model_based_pid(
     outputs  ``tauc_X .. tauc_N`` [N, N m]
     ======== ============================================================
     """
-    choice(coriolis, "coriolis", CORIOLIS_OPTIONS)
-    gamma = gains.gamma
-
-    def updfcn(t, x, u, params):
-        eta, nu, eta_d, eta_d_dot, eta_d_ddot = _split(u)
-        _, s = pid_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, x, vehicle, gains, coriolis)
-        return gamma * s
-
-    def outfcn(t, x, u, params):
-        return pid_law(*_split(u), x, vehicle, gains, coriolis)[0]
-
-    return ct.nlsys(
-        updfcn, outfcn, inputs=_IN, outputs=list(TAUC), states=list(_DELTA_HAT), name=name
-    )
+    return _controller(vehicle, gains, coriolis, False, name)
 
 
 def saturation_aware_pid(
     vehicle: Vehicle, gains: Gains, *, coriolis: str = "zero", name: str = "controller"
 ) -> ct.NonlinearIOSystem:
     """The proposed controller: Eq. 30 with s/|s|^2 regularised as s/(|s|^2 + eps).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The controller's model of the hull and the actuator limits.
+    gains : Gains
+        Gains, including the saturation terms' k, lambda and eps.
+    coriolis : {"zero", "m2c"}
+        Whether the law includes C(nu) nu_r.
+    name : str
+        Block name.
+
+    Returns
+    -------
+    ct.NonlinearIOSystem
 
     Notes
     -----
@@ -198,22 +313,4 @@ def saturation_aware_pid(
     The extra term is active only within about 0.5 N of a limit (lambda = 0.1:
     exp(lambda (F^2 - 50^2)) is 1e-4 at 49.1 N and 3e-9 at 48 N) and stiff there.
     """
-    choice(coriolis, "coriolis", CORIOLIS_OPTIONS)
-    gamma = gains.gamma
-
-    def updfcn(t, x, u, params):
-        eta, nu, eta_d, eta_d_dot, eta_d_ddot = _split(u)
-        _, s = pid_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, x, vehicle, gains, coriolis)
-        return gamma * s
-
-    def outfcn(t, x, u, params):
-        return saturation_aware_law(*_split(u), x, u[30:33], u[33:36], vehicle, gains, coriolis)[0]
-
-    return ct.nlsys(
-        updfcn,
-        outfcn,
-        inputs=_IN + list(OUTPUTS + RATES),
-        outputs=list(TAUC),
-        states=list(_DELTA_HAT),
-        name=name,
-    )
+    return _controller(vehicle, gains, coriolis, True, name)

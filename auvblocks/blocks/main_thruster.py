@@ -20,18 +20,18 @@ from dataclasses import dataclass
 import control as ct
 import numpy as np
 
-from .._checks import choice, real
-from ..blocks.reference import Trajectory
+from .._checks import real
+from ..exceptions import ParameterError
+from ..model import kernels as _k
 from ..model.params import Vehicle
 from ..model.signals import MAIN_THRUST
+from ._kernel import BlockKernel, Kind, kernel_system
 
 __all__ = [
     "SurgeLoop",
     "surge_feedforward",
     "surge_force",
     "main_thruster",
-    "removed_actuator",
-    "HoldReference",
 ]
 
 
@@ -89,6 +89,8 @@ def main_thruster(
         Supplies the surge damping for the feed-forward.
     loop : SurgeLoop, optional
         Speed set-point and gains; default ``SurgeLoop()`` (1 m/s).
+    name : str
+        Block name.
 
     Returns
     -------
@@ -107,71 +109,28 @@ def main_thruster(
     """
     loop = SurgeLoop() if loop is None else loop
     if not isinstance(loop, SurgeLoop):
-        raise TypeError(f"loop must be a SurgeLoop, got {type(loop).__name__}")
+        raise ParameterError(f"loop must be a SurgeLoop, got {type(loop).__name__}")
     ff = surge_feedforward(vehicle, loop.speed)
-
-    def updfcn(t, x, u, params):
-        raw = ff + loop.kp * (loop.speed - u[0]) + x[0]
-        if abs(raw) >= loop.X_lim and np.sign(raw) == np.sign(loop.speed - u[0]):
-            return np.zeros(1)
-        return np.array([loop.ki * (loop.speed - u[0])])
-
-    def outfcn(t, x, u, params):
-        return np.array([surge_force(u[0], x[0], loop, ff)])
-
-    return ct.nlsys(
-        updfcn, outfcn, inputs=["u"], outputs=[MAIN_THRUST], states=["surge_int"], name=name
+    params = [loop.speed, loop.kp, loop.ki, loop.X_lim, ff]
+    kernel = BlockKernel(Kind.MAIN_THRUSTER, params, main_thruster_output, main_thruster_update)
+    return kernel_system(
+        kernel, inputs=["u"], outputs=[MAIN_THRUST], states=["surge_int"], name=name
     )
 
 
-_REMOVED = {
-    "f": ("u_f", "health_f", "F_f", "F_f_dot"),
-    "a": ("u_a", "health_a", "F_a", "F_a_dot"),
-    "y": ("u_y", "health_y", "M_y", "M_y_dot"),
-}
+@_k.jit
+def main_thruster_output(t, x, u, p, w, y):
+    """X_main = sat(X_ff + kp (u_d - u) + I); p = [u_d, kp, ki, X_lim, X_ff]."""
+    raw = p[4] + p[1] * (p[0] - u[0]) + x[0]
+    y[0] = min(max(raw, -p[3]), p[3])
 
 
-def removed_actuator(which: str, *, name: str | None = None) -> ct.NonlinearIOSystem:
-    """A failed actuator taken out of the diagram: zero output, no states.
-
-    Parameters
-    ----------
-    which : {"f", "a", "y"}
-        Front thruster, aft thruster or control surface.
-
-    Notes
-    -----
-    Same ports as :func:`auvblocks.actuators.actuator` (inputs ``u_<which>``,
-    ``health_<which>``; outputs the force and its rate), so it drops into the
-    diagram in the actuator's place; both outputs are identically zero.
-    """
-    choice(which, "which", tuple(_REMOVED))
-    cmd, health, out, rate = _REMOVED[which]
-
-    def outfcn(t, x, u, params):
-        return np.zeros(2)
-
-    return ct.nlsys(
-        None, outfcn, inputs=[cmd, health], outputs=[out, rate], name=name or f"act_{which}"
-    )
-
-
-@dataclass(frozen=True)
-class HoldReference(Trajectory):
-    """A constant depth reference: z_d = depth, every rate and other component zero.
-
-    Time-invariant, so a diagram built with it has equilibria that
-    ``ct.find_operating_point`` can find and ``ct.linearize`` can use.
-    """
-
-    depth: float = 50.0
-
-    def __post_init__(self):
-        real(self.depth, "depth", lo=0.0)
-
-    @property
-    def events(self) -> tuple[float, ...]:
-        return ()
-
-    def heave(self, t):
-        return self.depth, 0.0, 0.0
+@_k.jit
+def main_thruster_update(t, x, u, p, w, dx):
+    """I_dot = ki (u_d - u), held while the thrust is at its limit and would grow."""
+    err = p[0] - u[0]
+    raw = p[4] + p[1] * err + x[0]
+    if abs(raw) >= p[3] and np.sign(raw) == np.sign(err):
+        dx[0] = 0.0
+    else:
+        dx[0] = p[2] * err

@@ -1,7 +1,5 @@
 """The Fossen 6-DOF vehicle model (Eqs. 1-2) as a python-control block."""
 
-# ruff: noqa: N803, N806
-
 from __future__ import annotations
 
 import control as ct
@@ -13,6 +11,7 @@ from ..model import gnc
 from ..model import kernels as _k
 from ..model.params import Vehicle
 from ..model.signals import DELTA, ETA, NU, TAU
+from ._kernel import BlockKernel, Kind, kernel_system
 
 __all__ = [
     "CORIOLIS_OPTIONS",
@@ -123,22 +122,75 @@ def fossen_plant(
     """
     choice(coriolis, "coriolis", CORIOLIS_OPTIONS)
     choice(restoring, "restoring", RESTORING_OPTIONS)
-    M_inv = np.linalg.inv(vehicle.M)
-
-    def updfcn(t, x, u, params):
-        eta_dot, nu_dot = fossen_rhs(
-            x[:6], x[6:], u[:6], u[6:], vehicle, M_inv, coriolis, restoring
-        )
-        return np.concatenate([eta_dot, nu_dot])
-
-    def outfcn(t, x, u, params):
-        return x
-
-    return ct.nlsys(
-        updfcn,
-        outfcn,
-        inputs=list(TAU + DELTA),
-        outputs=list(ETA + NU),
-        states=list(ETA + NU),
+    kernel = BlockKernel(
+        Kind.PLANT,
+        plant_parameters(vehicle, coriolis, restoring),
+        plant_output,
+        plant_update,
+        feedthrough=False,
+    )
+    return kernel_system(
+        kernel,
+        inputs=TAU + DELTA,
+        outputs=ETA + NU,
+        states=ETA + NU,
         name=name,
     )
+
+
+def plant_parameters(vehicle: Vehicle, coriolis: str, restoring: str) -> NDArray[np.float64]:
+    """The plant kernel's parameters: M, M^-1, D_lin, D_quad, flags, W, B, r_bg, r_bb.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The hull.
+    coriolis, restoring : str
+        Model options (see :func:`fossen_plant`).
+
+    Returns
+    -------
+    (94,) array
+    """
+    return np.concatenate(
+        [
+            vehicle.M.ravel(),
+            np.linalg.inv(vehicle.M).ravel(),
+            vehicle.D_lin,
+            vehicle.D_quad,
+            [float(coriolis == "m2c"), float(restoring == "gvect"), vehicle.W, vehicle.B],
+            vehicle.r_bg,
+            vehicle.r_bb,
+        ]
+    )
+
+
+@_k.jit
+def plant_output(t, x, u, p, w, y):
+    """Ideal sensors: the outputs are the states."""
+    for i in range(12):
+        y[i] = x[i]
+
+
+@_k.jit
+def plant_update(t, x, u, p, w, dx):
+    """Eqs. 1-2 with the parameters of :func:`plant_parameters`."""
+    eta_dot, nu_dot = _k.fossen_rhs(
+        x[0:6],
+        x[6:12],
+        u[0:6],
+        u[6:12],
+        p[0:36].reshape((6, 6)),
+        p[36:72].reshape((6, 6)),
+        p[72:78],
+        p[78:84],
+        int(p[84]),
+        int(p[85]),
+        p[86],
+        p[87],
+        p[88:91],
+        p[91:94],
+    )
+    for i in range(6):
+        dx[i] = eta_dot[i]
+        dx[6 + i] = nu_dot[i]

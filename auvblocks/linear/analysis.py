@@ -4,7 +4,7 @@ Everything here works on the granular Figure 5 diagram of
 :func:`auvblocks.closed_loop`; nothing re-derives the model.
 
 * :func:`analysis_diagram` -- the closed loop set up for analysis: a constant
-  depth reference (:class:`~auvblocks.analysis_blocks.HoldReference`), a fault
+  depth reference (:class:`~auvblocks.blocks.reference.HoldReference`), a fault
   state that holds from t = 0 with the failed actuator removed and the matching
   allocation (Eq. 18), and, for flight, the main thruster in a surge-speed loop.
 * :func:`operating_point` -- hover or level flight found with
@@ -48,8 +48,8 @@ from numpy.typing import NDArray
 
 from .._checks import choice, real
 from ..blocks.allocation import FAULT_STATES, fault_state
-from ..blocks.faults import FaultSchedule
-from ..blocks.main_thruster import HoldReference, SurgeLoop
+from ..blocks.main_thruster import SurgeLoop
+from ..blocks.reference import HoldReference
 from ..exceptions import ParameterError, SignalError, TrimError
 from ..model.params import Gains, Vehicle, paper_gains, paper_vehicle
 from ..sim.diagram import LOOP_SIGNALS, break_loop, closed_loop, cut_input_name
@@ -178,10 +178,12 @@ def analysis_diagram(
         vehicle=vehicle,
         gains=gains,
         reference=HoldReference(depth),
-        faults=FaultSchedule(FAULT_NAMES[delta], 0.0),
+        fault=FAULT_NAMES[delta],
+        fault_time=0.0,
         coriolis=coriolis,
         restoring=restoring,
-        main_thruster=loop,
+        speed=0.0 if loop is None else loop.speed,
+        surge_loop=loop,
         surface_authority=surface_authority,
         remove_failed=True,
         name=name or f"{controller}_{kind}_d{delta}",
@@ -365,7 +367,7 @@ def operating_point(
                 "level flight needs a surge force, and diagram "
                 f"{diagram.name!r} has no main thruster; build it with "
                 "analysis_diagram(kind='flight', speed=...) or "
-                "closed_loop(main_thruster=SurgeLoop(speed))"
+                "closed_loop(speed=...)"
             )
     labels = tuple(diagram.state_labels)
     x0 = np.zeros(diagram.nstates)

@@ -29,6 +29,8 @@ X_main              surge force of the main thruster (flight, Figure 3)    N
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 ETA = ("x", "y", "z", "phi", "theta", "psi")
 NU = ("u", "v", "w", "p", "q", "r")
 DOF = ("X", "Y", "Z", "K", "M", "N")
@@ -63,4 +65,94 @@ __all__ = [
     "HEALTH",
     "DELTA_SIGNAL",
     "MAIN_THRUST",
+    "Actuator",
+    "ACTUATOR_TABLE",
+    "ACTUATOR_BY_NAME",
+    "ACTUATOR_BY_KEY",
+    "FAULT_STATES",
+    "FAULT_BY_NAME",
+    "FAULT_NAMES",
+    "fault_index",
 ]
+
+
+@dataclass(frozen=True)
+class Actuator:
+    """One of the vehicle's three vertical-plane actuators and the names of its signals.
+
+    Attributes
+    ----------
+    name : str
+        ``"front"``, ``"aft"`` or ``"surface"``: how faults and reports name it.
+    key : str
+        ``"f"``, ``"a"`` or ``"y"``: the suffix of its signals and of its block (``act_f``).
+    index : int
+        Its position in every actuator vector ``[F_f, F_a, M_y]``.
+    kind : str
+        ``"thruster"`` (force [N]) or ``"surface"`` (moment [N m]).
+    """
+
+    name: str
+    key: str
+    index: int
+    kind: str
+
+    @property
+    def command(self) -> str:
+        """Name of its command signal (``u_f`` ...)."""
+        return COMMANDS[self.index]
+
+    @property
+    def output(self) -> str:
+        """Name of its physical output (``F_f``, ``F_a``, ``M_y``)."""
+        return OUTPUTS[self.index]
+
+    @property
+    def rate(self) -> str:
+        """Name of its output rate (``F_f_dot`` ...)."""
+        return RATES[self.index]
+
+    @property
+    def health(self) -> str:
+        """Name of its health signal (``health_f`` ...)."""
+        return HEALTH[self.index]
+
+    @property
+    def block(self) -> str:
+        """Name of its block in the diagram (``act_f`` ...)."""
+        return f"act_{self.key}"
+
+
+#: The actuators, in the order of every actuator vector.
+ACTUATOR_TABLE = (
+    Actuator("front", "f", 0, "thruster"),
+    Actuator("aft", "a", 1, "thruster"),
+    Actuator("surface", "y", 2, "surface"),
+)
+
+#: Actuator name -> :class:`Actuator`.
+ACTUATOR_BY_NAME = {a.name: a for a in ACTUATOR_TABLE}
+
+#: Actuator key ("f", "a", "y") -> :class:`Actuator`.
+ACTUATOR_BY_KEY = {a.key: a for a in ACTUATOR_TABLE}
+
+#: The paper's fault states: delta -> (description, name of the failed actuator or None).
+#: Fault state 0 is "no fault"; the paper allocates for the aft thruster (1) and the
+#: control surface (2) failing.
+FAULT_STATES = {
+    0: ("faultless", None),
+    1: ("aft thruster failed", "aft"),
+    2: ("control surface failed", "surface"),
+}
+
+#: Fault name (None = no fault) -> fault state delta. The one spelling of a fault in the
+#: Python API; the command line writes "none" for None.
+FAULT_BY_NAME = {failed: delta for delta, (_, failed) in FAULT_STATES.items()}
+
+#: Names a single total-loss fault may take (``Scenario(fault=...)``).
+FAULT_NAMES = tuple(FAULT_BY_NAME)
+
+
+def fault_index(fault: str | None) -> int | None:
+    """Index in ``[F_f, F_a, M_y]`` of the actuator that ``fault`` fails (None: none)."""
+    return None if fault is None else ACTUATOR_BY_NAME[fault].index

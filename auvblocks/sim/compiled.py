@@ -1,22 +1,26 @@
-"""The Figure 5 closed loop as ONE python-control system, for fast simulation.
+"""The compiled closed loop, derived from a diagram's own wiring.
 
-:func:`fused_closed_loop` takes the arguments of :func:`auvblocks.closed_loop`
-and returns a single ``ct.nlsys`` with the same input (``Delta_*``), the same
-outputs in the same order (:data:`auvblocks.diagram.DIAGRAM_OUTPUTS`) and the
-same state names in the same order as the interconnect. Its right-hand side
-calls the compiled kernels of :mod:`auvblocks.kernels` - the very functions the
-block factories call - wired as in the diagram, so the two systems are
-interchangeable (``tests/test_fused.py`` checks they give the same
-trajectories) and ``ct.linearize``, ``ct.find_operating_point`` and
-``ct.interconnect`` work on it as on the diagram.
+:func:`compile_loop` takes any ``ct.InterconnectedSystem`` whose blocks carry
+kernels (every block factory of :mod:`auvblocks.blocks` attaches one; see
+:mod:`auvblocks.blocks._kernel`) and turns python-control's connection maps
+(``connect_map``, ``input_map``, ``output_map``) and offsets into a small
+integer program: the blocks in an order where every block's feed-through inputs
+are computed before it, and for every block input the signals that sum into it.
+One compiled evaluator (:func:`loop_eval`) runs that program: it gathers each
+block's inputs, calls the block's output kernel, then every update kernel. So
+the compiled loop has no wiring of its own: a re-wired diagram, a cut loop
+(:func:`auvblocks.sim.diagram.break_loop`) or a new option compiles the same way,
+and it runs exactly the kernels the diagram's blocks run.
 
-What is not compiled: the reference trajectory and the fault schedule, which
-are user objects evaluated in Python at each time (the allocation matrices
-B_bar(delta) are computed once, by the functions of :mod:`auvblocks.allocation`).
+Source blocks without a kernel (a user's :class:`auvblocks.blocks.reference.Trajectory`
+subclass) are evaluated in Python before each call; blocks with inputs or
+states must have a kernel.
 
-The system also carries a :class:`FusedLoop` (attribute ``fused``) that
-:func:`auvblocks.simulate` uses to skip python-control's per-call overhead and
-to evaluate all output samples in one compiled loop.
+The result of :func:`compiled_closed_loop` is an ordinary ``ct.nlsys`` with the
+diagram's inputs, outputs and state names, so ``ct.linearize``,
+``ct.input_output_response`` and ``ct.interconnect`` work on it; its
+:class:`CompiledLoop` (attribute ``compiled``) is what :func:`auvblocks.simulate`
+integrates.
 """
 
 from __future__ import annotations
@@ -27,483 +31,546 @@ import control as ct
 import numpy as np
 from numpy.typing import NDArray
 
-from .._checks import choice
-from ..blocks.allocation import FAULT_STATES, allocation_matrix, pseudo_inverse_matrix
-from ..blocks.faults import FaultSchedule, detect
-from ..blocks.plant import CORIOLIS_OPTIONS, RESTORING_OPTIONS
-from ..blocks.reference import Trajectory
-from ..exceptions import ParameterError, SingularityError
+from ..blocks._kernel import Kind
+from ..blocks.actuators import actuator_block_output, actuator_block_update, removed_actuator_output
+from ..blocks.allocation import actuator_map_output, allocation_output
+from ..blocks.controllers import controller_output, controller_update
+from ..blocks.faults import detector_output, schedule_output
+from ..blocks.main_thruster import main_thruster_output, main_thruster_update
+from ..blocks.plant import plant_output, plant_update
+from ..blocks.reference import reference_output
+from ..exceptions import ParameterError, SignalError, SingularityError
 from ..model import kernels as _k
 from ..model.gnc import PITCH_SINGULARITY_TOL
-from ..model.params import Gains, Vehicle
-from ..model.signals import ACTUATORS, DELTA, DOF, ETA, NU
-from ..sim.diagram import DIAGRAM_OUTPUTS, resolve_options
+from .diagram import closed_loop
+from .options import LoopOptions
 
-__all__ = ["fused_closed_loop", "FusedLoop", "FUSED_STATES", "pack_parameters"]
-
-#: State names of the fused system: those of the interconnect, in its order.
-FUSED_STATES = (
-    tuple(f"controller_Delta_hat_{d}" for d in DOF)
-    + tuple(f"act_{a}_{s}" for a in ACTUATORS for s in ("xi", "xi_dot"))
-    + tuple(f"plant_{n}" for n in ETA + NU)
-)
-
-NSTATES = len(FUSED_STATES)
-NOUTPUTS = len(DIAGRAM_OUTPUTS)
-
-# Layout of the packed parameter vector (see pack_parameters).
-_M, _MINV, _DLIN, _DQUAD, _KP, _LAM, _KD = 0, 36, 72, 78, 84, 90, 96
-_LIM, _K, _A1, _A2, _RBG, _RBB, _LF, _LA = 102, 105, 108, 111, 114, 117, 120, 121
-_GAMMA, _LAMBDA, _EPS, _W, _B = 126, 127, 128, 129, 130
-_PROPOSED, _FILTER_FIRST, _CORIOLIS, _RESTORING = 131, 132, 133, 134
-_NPARAM = 135
+__all__ = ["CompiledLoop", "compile_loop", "compiled_closed_loop", "loop_eval", "loop_outputs"]
 
 
-def pack_parameters(
-    *,
-    controller: str,
-    actuator_model: str,
-    vehicle: Vehicle,
-    gains: Gains,
-    coriolis: str,
-    restoring: str,
-) -> NDArray[np.float64]:
-    """All numbers the fused right-hand side needs, in one float vector.
+# --------------------------------------------------------------------------- evaluator
+# The program is one int64 vector: a header of 9 offsets, then the sections
+#   order (nb), kind (nb), x_off (nb+1), u_off (nb+1), y_off (nb+1), p_off (nb+1),
+#   w_off (nb+1), in_ptr (nu+1), in_src (nnz), out_ptr (ny+1), out_src (nnz_out)
+# and the matching float vector holds the parameters P then in_gain and out_gain.
+_NHEAD = 16
 
-    Returns
-    -------
-    (135,) array
-        M, M^-1, damping, gains, limits, saturation weights, actuator lags,
-        centres of gravity/buoyancy, the lever arms of Eq. 13 and the option
-        flags, at the offsets the compiled kernel reads.
+# the kind codes as module constants (numba freezes them into the evaluator)
+_PYTHON_SOURCE = Kind.PYTHON_SOURCE
+_REFERENCE = Kind.REFERENCE
+_FAULTS = Kind.FAULTS
+_DETECTOR = Kind.DETECTOR
+_CONTROLLER = Kind.CONTROLLER
+_ALLOCATION = Kind.ALLOCATION
+_ACTUATOR = Kind.ACTUATOR
+_REMOVED_ACTUATOR = Kind.REMOVED_ACTUATOR
+_ACTUATOR_MAP = Kind.ACTUATOR_MAP
+_PLANT = Kind.PLANT
+_MAIN_THRUSTER = Kind.MAIN_THRUSTER
+
+
+@_k.jit
+def _output(kind, t, x, u, p, w, y):
+    if kind == _REFERENCE:
+        reference_output(t, x, u, p, w, y)
+    elif kind == _FAULTS:
+        schedule_output(t, x, u, p, w, y)
+    elif kind == _DETECTOR:
+        detector_output(t, x, u, p, w, y)
+    elif kind == _CONTROLLER:
+        controller_output(t, x, u, p, w, y)
+    elif kind == _ALLOCATION:
+        allocation_output(t, x, u, p, w, y)
+    elif kind == _ACTUATOR:
+        actuator_block_output(t, x, u, p, w, y)
+    elif kind == _REMOVED_ACTUATOR:
+        removed_actuator_output(t, x, u, p, w, y)
+    elif kind == _ACTUATOR_MAP:
+        actuator_map_output(t, x, u, p, w, y)
+    elif kind == _PLANT:
+        plant_output(t, x, u, p, w, y)
+    elif kind == _MAIN_THRUSTER:
+        main_thruster_output(t, x, u, p, w, y)
+
+
+@_k.jit
+def _update(kind, t, x, u, p, w, dx):
+    if kind == _CONTROLLER:
+        controller_update(t, x, u, p, w, dx)
+    elif kind == _ACTUATOR:
+        actuator_block_update(t, x, u, p, w, dx)
+    elif kind == _PLANT:
+        plant_update(t, x, u, p, w, dx)
+    elif kind == _MAIN_THRUSTER:
+        main_thruster_update(t, x, u, p, w, dx)
+
+
+@_k.jit
+def _gather(j0, j1, ptr, src, gain, goff, wk, ubase):
+    for j in range(j0, j1):
+        acc = 0.0
+        for k in range(ptr[j], ptr[j + 1]):
+            acc += gain[goff + k] * wk[src[k]]
+        wk[ubase + j] = acc
+
+
+@_k.jit
+def loop_eval(t, x, ext, prog, fdata, wk, scr, dx, y):
+    """One evaluation of a compiled loop: dx/dt into ``dx`` and, if ``y`` has entries,
+    the loop's outputs into ``y``.
+
+    ``prog``/``fdata`` are a :class:`CompiledLoop`'s program; ``wk`` and ``scr`` its work
+    vectors (the slots of Python-evaluated sources already filled); ``ext`` the
+    loop's external inputs.
     """
-    P = np.zeros(_NPARAM)
-    P[_M : _M + 36] = vehicle.M.ravel()
-    P[_MINV : _MINV + 36] = np.linalg.inv(vehicle.M).ravel()
-    P[_DLIN : _DLIN + 6] = vehicle.D_lin
-    P[_DQUAD : _DQUAD + 6] = vehicle.D_quad
-    P[_KP : _KP + 6] = gains.Kp
-    P[_LAM : _LAM + 6] = gains.Lambda
-    P[_KD : _KD + 6] = gains.Kd
-    P[_LIM : _LIM + 3] = vehicle.limits
-    P[_K : _K + 3] = gains.k
-    lags = (vehicle.thruster_tf, vehicle.thruster_tf, vehicle.surface_tf)
-    P[_A1 : _A1 + 3] = [a1 for a1, _ in lags]
-    P[_A2 : _A2 + 3] = [a2 for _, a2 in lags]
-    P[_RBG : _RBG + 3] = vehicle.r_bg
-    P[_RBB : _RBB + 3] = vehicle.r_bb
-    P[_LF], P[_LA] = vehicle.L_f, vehicle.L_a
-    P[_GAMMA], P[_LAMBDA], P[_EPS] = gains.gamma, gains.lam, gains.eps
-    P[_W], P[_B] = vehicle.W, vehicle.B
-    P[_PROPOSED] = float(controller == "proposed")
-    P[_FILTER_FIRST] = float(actuator_model == "filter_then_saturate")
-    P[_CORIOLIS] = float(coriolis == "m2c")
-    P[_RESTORING] = float(restoring == "gvect")
-    P.setflags(write=False)
-    return P
-
-
-@_k.jit
-def _loop_eval(x, ref, health, delta, Delta, P, Bm, xdot, y):
-    """One evaluation of the wired diagram: writes dx/dt into ``xdot`` and, if ``y`` has
-    entries, the outputs (DIAGRAM_OUTPUTS order) into ``y``."""
-    Delta_hat = x[0:6].copy()
-    eta = x[12:18].copy()
-    nu = x[18:24].copy()
-    eta_d = ref[0:6].copy()
-    eta_d_dot = ref[6:12].copy()
-    eta_d_ddot = ref[12:18].copy()
-    M = P[_M : _M + 36].copy().reshape((6, 6))
-    M_inv = P[_MINV : _MINV + 36].copy().reshape((6, 6))
-    D_lin = P[_DLIN : _DLIN + 6].copy()
-    D_quad = P[_DQUAD : _DQUAD + 6].copy()
-    Kp = P[_KP : _KP + 6].copy()
-    Lam = P[_LAM : _LAM + 6].copy()
-    Kd = P[_KD : _KD + 6].copy()
-    limits = P[_LIM : _LIM + 3].copy()
-    coriolis = int(P[_CORIOLIS])
-    filter_first = P[_FILTER_FIRST] > 0.5
-    # actuators: sensed outputs and rates (Eqs. 36-39, fault mask)
-    F = np.zeros(3)
-    F_dot = np.zeros(3)
-    for i in range(3):
-        F[i], F_dot[i] = _k.actuator_output(
-            x[6 + 2 * i], x[7 + 2 * i], health[i], limits[i], filter_first
+    nb, nsig, next_, nu = prog[0], prog[1], prog[2], prog[3]
+    h = prog[4:_NHEAD]
+    order = prog[h[0] : h[0] + nb]
+    kind = prog[h[1] : h[1] + nb]
+    xo = prog[h[2] : h[2] + nb + 1]
+    uo = prog[h[3] : h[3] + nb + 1]
+    yo = prog[h[4] : h[4] + nb + 1]
+    po = prog[h[5] : h[5] + nb + 1]
+    wo = prog[h[6] : h[6] + nb + 1]
+    in_ptr = prog[h[7] : h[7] + nu + 1]
+    in_src = prog[h[8] : h[9]]
+    out_ptr = prog[h[9] : h[10]]
+    out_src = prog[h[10] : h[11]]
+    gin = prog[h[11] + 1]
+    gout = gin + in_ptr[nu]
+    ubase = nsig + next_
+    for e in range(next_):
+        wk[nsig + e] = ext[e]
+    for i in range(nb):
+        b = order[i]
+        if kind[b] == _PYTHON_SOURCE:
+            continue
+        _gather(uo[b], uo[b + 1], in_ptr, in_src, fdata, gin, wk, ubase)
+        _output(
+            kind[b],
+            t,
+            x[xo[b] : xo[b + 1]],
+            wk[ubase + uo[b] : ubase + uo[b + 1]],
+            fdata[po[b] : po[b + 1]],
+            scr[wo[b] : wo[b + 1]],
+            wk[yo[b] : yo[b + 1]],
         )
-    # controller (Eq. 3 or Eq. 30)
-    if P[_PROPOSED] > 0.5:
-        tau_c, s = _k.saturation_aware_law(
-            eta,
-            nu,
-            eta_d,
-            eta_d_dot,
-            eta_d_ddot,
-            Delta_hat,
-            F,
-            F_dot,
-            M,
-            D_lin,
-            D_quad,
-            Kp,
-            Lam,
-            Kd,
-            coriolis,
-            limits,
-            P[_K : _K + 3].copy(),
-            P[_LAMBDA],
-            P[_EPS],
-        )
-    else:
-        tau_c, s = _k.pid_law(
-            eta,
-            nu,
-            eta_d,
-            eta_d_dot,
-            eta_d_ddot,
-            Delta_hat,
-            M,
-            D_lin,
-            D_quad,
-            Kp,
-            Lam,
-            Kd,
-            coriolis,
-        )
-    # allocation (Eq. 14 / 18): u = B_bar(delta) [tauc_Z, tauc_M]
-    u_cmd = _k.allocate(Bm[delta].copy(), tau_c[2], tau_c[4])
-    # actuator map (Eq. 13)
-    tau = _k.actuator_forces(F[0], F[1], F[2], P[_LF], P[_LA])
-    # plant (Eqs. 1-2)
-    eta_dot, nu_dot = _k.fossen_rhs(
-        eta,
-        nu,
-        tau,
-        Delta,
-        M,
-        M_inv,
-        D_lin,
-        D_quad,
-        coriolis,
-        int(P[_RESTORING]),
-        P[_W],
-        P[_B],
-        P[_RBG : _RBG + 3].copy(),
-        P[_RBB : _RBB + 3].copy(),
-    )
-    xdot[0:6] = P[_GAMMA] * s
-    for i in range(3):
-        xdot[6 + 2 * i], xdot[7 + 2 * i] = _k.actuator_rhs(
-            x[6 + 2 * i],
-            x[7 + 2 * i],
-            u_cmd[i],
-            health[i],
-            P[_A1 + i],
-            P[_A2 + i],
-            limits[i],
-            filter_first,
-        )
-    xdot[12:18] = eta_dot
-    xdot[18:24] = nu_dot
+    # inputs of blocks without feed-through were gathered before their sources ran
+    _gather(0, nu, in_ptr, in_src, fdata, gin, wk, ubase)
+    for b in range(nb):
+        if xo[b + 1] > xo[b]:
+            _update(
+                kind[b],
+                t,
+                x[xo[b] : xo[b + 1]],
+                wk[ubase + uo[b] : ubase + uo[b + 1]],
+                fdata[po[b] : po[b + 1]],
+                scr[wo[b] : wo[b + 1]],
+                dx[xo[b] : xo[b + 1]],
+            )
     if y.shape[0] > 0:
-        y[0:6] = eta
-        y[6:12] = nu
-        y[12:24] = ref[0:12]
-        y[24:30] = tau_c
-        y[30:33] = u_cmd
-        y[33:36] = F
-        y[36:39] = F_dot
-        y[39:45] = tau
-        y[45:48] = health
-        y[48] = delta
+        for i in range(y.shape[0]):
+            acc = 0.0
+            for k in range(out_ptr[i], out_ptr[i + 1]):
+                acc += fdata[gout + k] * wk[out_src[k]]
+            y[i] = acc
 
 
 @_k.jit
-def _loop_rhs(x, ref, health, delta, Delta, P, Bm):
-    xdot = np.empty(24)
-    _loop_eval(x, ref, health, delta, Delta, P, Bm, xdot, np.empty(0))
-    return xdot
+def loop_outputs(T, X, EXT, PY, py_slots, prog, fdata, wk, scr):
+    """The loop's outputs at many samples (columns of ``X``, ``EXT``), in one call.
 
-
-@_k.jit
-def _loop_outputs(X, REF, HEALTH, DELTAS, U, P, Bm):
-    n = X.shape[1]
-    Y = np.empty((49, n))
-    xdot = np.empty(24)
-    y = np.empty(49)
+    ``PY`` holds the Python-evaluated sources' outputs at each sample, to be placed
+    in the work slots ``py_slots``.
+    """
+    n = T.shape[0]
+    nx = X.shape[0]
+    ny = prog[prog[_NHEAD - 1] + 2]
+    Y = np.empty((ny, n))
+    dx = np.empty(nx)
+    y = np.empty(ny)
     for k in range(n):
-        _loop_eval(
-            X[:, k].copy(),
-            REF[:, k].copy(),
-            HEALTH[:, k].copy(),
-            DELTAS[k],
-            U[:, k].copy(),
-            P,
-            Bm,
-            xdot,
-            y,
-        )
+        for j in range(py_slots.shape[0]):
+            wk[py_slots[j]] = PY[j, k]
+        loop_eval(T[k], X[:, k], EXT[:, k], prog, fdata, wk, scr, dx, y)
         Y[:, k] = y
     return Y
 
 
-_NO_OUTPUT = np.empty(0)
+# --------------------------------------------------------------------------- program
+def _topological_order(blocks, feeds) -> list[int]:
+    """Blocks ordered so that each block comes after the blocks that feed its outputs."""
+    order, placed = [], set()
+    pending = list(range(len(blocks)))
+    while pending:
+        progress = False
+        for b in list(pending):
+            if feeds[b] <= placed:
+                order.append(b)
+                placed.add(b)
+                pending.remove(b)
+                progress = True
+        if not progress:
+            names = [blocks[b].name for b in pending]
+            raise SignalError(f"algebraic loop through blocks {names}: cannot be compiled")
+    return order
 
 
-class FusedLoop:
-    """The closed loop's evaluation, bound to its parameters, reference and fault schedule.
+def _csr(rows) -> tuple[list[int], list[int], list[float]]:
+    ptr, src, gain = [0], [], []
+    for entries in rows:
+        for s, g in entries:
+            src.append(s)
+            gain.append(g)
+        ptr.append(len(src))
+    return ptr, src, gain
+
+
+class CompiledLoop:
+    """A diagram compiled into one program for :func:`loop_eval`.
 
     Parameters
     ----------
-    params : (135,) array
-        From :func:`pack_parameters`.
-    allocations : (3, 3, 2) array
-        B_bar for delta = 0, 1, 2 (all equal to B_bar(0) for the nominal allocation).
-    trajectory : Trajectory
-    schedule : FaultSchedule
+    diagram : ct.InterconnectedSystem
+        Any interconnect of blocks that carry kernels (and Python-only sources).
+
+    Attributes
+    ----------
+    state_labels, input_labels, output_labels : tuple of str
+        Those of ``diagram``.
+    program : (n,) int64 array
+        The wiring, block kinds and offsets.
+    data : (m,) float array
+        The blocks' packed parameters and the connection gains.
     """
 
-    def __init__(
-        self,
-        params: NDArray[np.float64],
-        allocations: NDArray[np.float64],
-        trajectory: Trajectory,
-        schedule: FaultSchedule,
-    ):
-        self.params = params
-        self.allocations = np.ascontiguousarray(allocations, dtype=float)
-        self.trajectory = trajectory
-        self.schedule = schedule
-        # Trajectory.__call__ is documented to be heave-only; use heave() directly when a
-        # subclass has not replaced __call__ (it saves an 18-vector per call).
-        self._heave_only = type(trajectory).__call__ is Trajectory.__call__
+    def __init__(self, diagram: ct.InterconnectedSystem):
+        blocks = getattr(diagram, "syslist", None)
+        if blocks is None:
+            raise ParameterError(
+                f"diagram must be a ct.InterconnectedSystem, got {type(diagram).__name__}"
+            )
+        self.diagram_name = diagram.name
+        self.state_labels = tuple(diagram.state_labels)
+        self.input_labels = tuple(diagram.input_labels)
+        self.output_labels = tuple(diagram.output_labels)
+        nb = len(blocks)
+        kinds, params, nwork, python_sources = [], [], [], []
+        for b, blk in enumerate(blocks):
+            kern = getattr(blk, "kernel", None)
+            if kern is None:
+                if blk.ninputs or blk.nstates:
+                    raise ParameterError(
+                        f"block {blk.name!r} has no compiled kernel; simulate this diagram "
+                        "with path='diagram'"
+                    )
+                python_sources.append(b)
+                kinds.append(_PYTHON_SOURCE)
+                params.append(np.empty(0))
+                nwork.append(0)
+            else:
+                kinds.append(kern.kind)
+                params.append(np.asarray(kern.params, dtype=float))
+                nwork.append(kern.nwork)
+        nsig = int(sum(blk.noutputs for blk in blocks))
+        nu = int(sum(blk.ninputs for blk in blocks))
+        next_ = diagram.ninputs
+        y_off = np.r_[0, np.cumsum([blk.noutputs for blk in blocks])].astype(int)
+        u_off = np.r_[0, np.cumsum([blk.ninputs for blk in blocks])].astype(int)
+        x_off = np.r_[0, np.cumsum([blk.nstates for blk in blocks])].astype(int)
+        w_off = np.r_[0, np.cumsum(nwork)].astype(int)
+        p_off = np.r_[0, np.cumsum([p.size for p in params])].astype(int)
+        owner_y = np.repeat(np.arange(nb), [blk.noutputs for blk in blocks])
+        cmap, imap, omap = diagram.connect_map, diagram.input_map, diagram.output_map
+        in_rows, feeds = [], [set() for _ in range(nb)]
+        owner_u = np.repeat(np.arange(nb), [blk.ninputs for blk in blocks])
+        for j in range(nu):
+            row = [(int(k), float(cmap[j, k])) for k in np.flatnonzero(cmap[j])]
+            row += [(nsig + int(e), float(imap[j, e])) for e in np.flatnonzero(imap[j])]
+            b = int(owner_u[j])
+            kern = getattr(blocks[b], "kernel", None)
+            if kern is not None and kern.feeds_through(j - int(u_off[b])):
+                feeds[b].update(int(owner_y[k]) for k in np.flatnonzero(cmap[j]))
+            in_rows.append(row)
+        out_rows = []
+        for i in range(diagram.noutputs):
+            row = []
+            for c in np.flatnonzero(omap[i]):
+                slot = int(c) if c < nsig else nsig + next_ + int(c - nsig)
+                row.append((slot, float(omap[i, c])))
+            out_rows.append(row)
+        order = _topological_order(blocks, feeds)
+        in_ptr, in_src, in_gain = _csr(in_rows)
+        out_ptr, out_src, out_gain = _csr(out_rows)
+        sections = [
+            order,
+            kinds,
+            x_off,
+            u_off,
+            y_off,
+            p_off,
+            w_off,
+            in_ptr,
+            in_src,
+            out_ptr,
+            out_src,
+        ]
+        head = np.zeros(_NHEAD, dtype=np.int64)
+        head[0:4] = nb, nsig, next_, nu
+        body, pos = [], _NHEAD
+        for s, sec in enumerate(sections):
+            head[4 + s] = pos
+            body.append(np.asarray(sec, dtype=np.int64))
+            pos += len(sec)
+        head[4 + 11] = pos
+        tail = np.array([p_off[-1], p_off[-1], diagram.noutputs], dtype=np.int64)
+        self.program = np.concatenate([head, *body, tail])
+        self.program.setflags(write=False)
+        self.data = np.concatenate([*params, in_gain, out_gain]).astype(float)
+        self.data.setflags(write=False)
+        self.nstates = int(x_off[-1])
+        self.noutputs = diagram.noutputs
+        self._python_sources = [
+            (blocks[b], int(y_off[b]), blocks[b].noutputs) for b in python_sources
+        ]
+        self.python_slots = np.array(
+            [y0 + i for _, y0, n in self._python_sources for i in range(n)], dtype=np.int64
+        )
+        self.work = np.zeros(nsig + next_ + nu)
+        self.scratch = np.zeros(int(w_off[-1]))
+        self._no_y = np.empty(0)
+        self.has_python_sources = bool(python_sources)
+        labels = list(self.state_labels)
+        self.theta_index = labels.index("plant_theta") if "plant_theta" in labels else None
 
-    def reference(self, t: float) -> NDArray[np.float64]:
-        """[eta_d, eta_d_dot, eta_d_ddot] (18,) at time t."""
-        if self._heave_only:
-            ref = np.zeros(18)
-            ref[2], ref[8], ref[14] = self.trajectory.heave(t)
-            return ref
-        return np.asarray(self.trajectory(t), dtype=float)
+    # ------------------------------------------------------------------ evaluation
+    def python_source_values(self, t: float) -> NDArray[np.float64]:
+        """Outputs of the Python-evaluated sources at time t, in slot order.
 
-    def signals(self, t: float) -> tuple[NDArray[np.float64], int]:
-        """(health (3,), delta) of the fault schedule and ideal detector at time t."""
-        health = np.asarray(self.schedule.health(t), dtype=float)
-        return health, detect(health)
+        Parameters
+        ----------
+        t : float
+            Time [s].
 
-    @staticmethod
-    def _check(t: float, x) -> None:
-        if abs(math.cos(x[16])) < PITCH_SINGULARITY_TOL:
+        Returns
+        -------
+        (k,) array
+        """
+        vals = [
+            np.asarray(blk.output(t, [], []), dtype=float).reshape(-1)
+            for blk, _, _ in self._python_sources
+        ]
+        return np.concatenate(vals) if vals else np.empty(0)
+
+    def _check_pitch(self, t: float, x) -> None:
+        i = self.theta_index
+        if i is not None and abs(math.cos(x[i])) < PITCH_SINGULARITY_TOL:
             raise SingularityError(
                 f"block 'plant' at t = {t:.9g} s: zyx Euler kinematics are singular at "
-                f"theta = {math.degrees(x[16]):.6g} deg"
+                f"theta = {math.degrees(x[i]):.6g} deg"
             )
 
-    def rhs(self, t: float, x, Delta) -> NDArray[np.float64]:
-        """dx/dt at time t for state x (24,) and disturbance Delta (6,)."""
-        x = np.asarray(x, dtype=float)
-        self._check(t, x)
-        health, delta = self.signals(t)
-        return _loop_rhs(
-            x,
-            self.reference(t),
-            health,
-            delta,
-            np.asarray(Delta, dtype=float),
-            self.params,
-            self.allocations,
-        )
+    def _fill_sources(self, t: float) -> None:
+        if self.has_python_sources:
+            self.work[self.python_slots] = self.python_source_values(t)
 
-    def segment_rhs(self, a: float, b: float, disturbance):
-        """A ``f(t, x)`` for ``solve_ivp`` valid on the open interval (a, b).
+    def rhs(self, t: float, x, u) -> NDArray[np.float64]:
+        """dx/dt at time t.
 
-        The fault schedule is constant between event times, so health and delta
-        are read once, at the midpoint. At t = b the solver still belongs to
-        this segment: the reference is read just before b (its left limit), not
-        at the event itself, where it already holds the next segment's value.
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        x : (nstates,) array
+            State.
+        u : (ninputs,) array
+            External inputs.
+
+        Returns
+        -------
+        (nstates,) array
         """
-        health, delta = self.signals(0.5 * (a + b))
-        P, Bm, check = self.params, self.allocations, self._check
-        b_minus = float(np.nextafter(b, -np.inf))
-        cos, tol = math.cos, PITCH_SINGULARITY_TOL
-        if self._heave_only:
-            heave = self.trajectory.heave
+        self._check_pitch(t, x)
+        self._fill_sources(t)
+        dx = np.empty(self.nstates)
+        loop_eval(
+            float(t),
+            np.asarray(x, dtype=float),
+            np.asarray(u, dtype=float),
+            self.program,
+            self.data,
+            self.work,
+            self.scratch,
+            dx,
+            self._no_y,
+        )
+        return dx
 
-            def f(t, x):
-                if abs(cos(x[16])) < tol:
-                    check(t, x)
-                ref = np.zeros(18)
-                ref[2], ref[8], ref[14] = heave(t if t < b else b_minus)
-                return _loop_rhs(x, ref, health, delta, disturbance(t), P, Bm)
-        else:
-            traj = self.trajectory
+    def rhs_function(self, b: float | None = None, disturbance=None):
+        """A fast ``f(t, x)`` for an integrator, with the external inputs from
+        ``disturbance(t)`` (zero if None), reading its sources' left limit at ``b``.
 
-            def f(t, x):
-                if abs(cos(x[16])) < tol:
-                    check(t, x)
-                return _loop_rhs(
-                    x,
-                    np.asarray(traj(t if t < b else b_minus), dtype=float),
-                    health,
-                    delta,
-                    disturbance(t),
-                    P,
-                    Bm,
-                )
+        Parameters
+        ----------
+        b : float, optional
+            End of the segment: at t >= b the sources are read just before b.
+        disturbance : callable, optional
+            ``disturbance(t) -> (ninputs,)``.
+
+        Returns
+        -------
+        callable
+        """
+        prog, data, wk, scr, no_y = self.program, self.data, self.work, self.scratch, self._no_y
+        n, fill = self.nstates, self._fill_sources
+        zero = np.zeros(len(self.input_labels))
+        b_minus = np.inf if b is None else float(np.nextafter(b, -np.inf))
+        bb = np.inf if b is None else float(b)
+
+        def f(t, x):
+            ts = t if t < bb else b_minus
+            fill(ts)
+            dx = np.empty(n)
+            ext = zero if disturbance is None else disturbance(t)
+            loop_eval(ts, x, ext, prog, data, wk, scr, dx, no_y)
+            return dx
 
         return f
 
-    def output(self, t: float, x, Delta) -> NDArray[np.float64]:
-        """The outputs (DIAGRAM_OUTPUTS order) at one time."""
-        return self.outputs(
-            np.array([t], dtype=float),
-            np.asarray(x, dtype=float)[:, None],
-            np.asarray(Delta, dtype=float)[:, None],
-        )[:, 0]
+    def output(self, t: float, x, u) -> NDArray[np.float64]:
+        """The loop's outputs at time t.
 
-    def outputs(self, t, X, U, signal_times=None, health=None, deltas=None) -> NDArray[np.float64]:
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        x : (nstates,) array
+            State.
+        u : (ninputs,) array
+            External inputs.
+
+        Returns
+        -------
+        (noutputs,) array
+        """
+        self._fill_sources(t)
+        y = np.empty(self.noutputs)
+        loop_eval(
+            float(t),
+            np.asarray(x, dtype=float),
+            np.asarray(u, dtype=float),
+            self.program,
+            self.data,
+            self.work,
+            self.scratch,
+            np.empty(self.nstates),
+            y,
+        )
+        return y
+
+    def outputs(self, t, X, U) -> NDArray[np.float64]:
         """The outputs at many samples, in one compiled loop.
 
         Parameters
         ----------
         t : (n,) array
-            Sample times [s].
-        X : (24, n) array
+            Times at which the sources are read [s].
+        X : (nstates, n) array
             States.
-        U : (6, n) array
-            Disturbances.
-        signal_times : (n,) array, optional
-            Times at which to read the reference and fault schedule, if not ``t``
-            (:func:`auvblocks.simulate` nudges a segment's first sample past its
-            event so that it sees the post-event signals).
-        health, deltas : (3, n) and (n,) arrays, optional
-            The fault schedule's health and the detected delta at each sample, if
-            already known (``simulate`` reads them once per segment).
+        U : (ninputs, n) array
+            External inputs.
+
+        Returns
+        -------
+        (noutputs, n) array
         """
-        t = np.asarray(t, dtype=float)
-        ts = t if signal_times is None else np.asarray(signal_times, dtype=float)
-        n = t.size
-        REF = np.empty((18, n))
-        for k, tk in enumerate(ts):
-            REF[:, k] = self.reference(float(tk))
-        if health is None or deltas is None:
-            health = np.empty((3, n))
-            deltas = np.empty(n, dtype=np.int64)
-            for k, tk in enumerate(ts):
-                health[:, k], deltas[k] = self.signals(float(tk))
-        X = np.ascontiguousarray(X, dtype=float)
-        bad = np.flatnonzero(np.abs(np.cos(X[16])) < PITCH_SINGULARITY_TOL)
-        if bad.size:
-            self._check(float(t[bad[0]]), X[:, bad[0]])
-        return _loop_outputs(
-            X,
-            REF,
-            np.ascontiguousarray(health, dtype=float),
-            np.ascontiguousarray(deltas, dtype=np.int64),
+        t = np.ascontiguousarray(t, dtype=float)
+        if self.has_python_sources:
+            PY = np.stack([self.python_source_values(float(tk)) for tk in t], axis=1)
+        else:
+            PY = np.empty((0, t.size))
+        return loop_outputs(
+            t,
+            np.ascontiguousarray(X, dtype=float),
             np.ascontiguousarray(U, dtype=float),
-            self.params,
-            self.allocations,
+            PY,
+            self.python_slots,
+            self.program,
+            self.data,
+            self.work,
+            self.scratch,
         )
 
+    def system(self, name: str | None = None) -> ct.NonlinearIOSystem:
+        """This loop as a ``ct.nlsys`` with the diagram's names.
 
-_ALLOCATION_MATRICES = {
-    "nominal": lambda k, L_f, L_a: allocation_matrix(0, L_f, L_a),
-    "fault_tolerant": allocation_matrix,
-    "pseudo_inverse": pseudo_inverse_matrix,
-}
+        Parameters
+        ----------
+        name : str, optional
+            System name; default the diagram's.
+
+        Returns
+        -------
+        ct.NonlinearIOSystem
+            With the attribute ``compiled`` (this object).
+        """
+
+        def updfcn(t, x, u, params):
+            return self.rhs(t, x, u)
+
+        def outfcn(t, x, u, params):
+            return self.output(t, x, u)
+
+        sys = ct.nlsys(
+            updfcn,
+            outfcn,
+            inputs=list(self.input_labels),
+            outputs=list(self.output_labels),
+            states=list(self.state_labels),
+            name=name or self.diagram_name,
+        )
+        sys.compiled = self
+        return sys
 
 
-def fused_closed_loop(
-    *,
-    controller: str = "baseline",
-    allocation: str | None = None,
-    actuator_model: str = "filter_then_saturate",
-    vehicle: Vehicle | None = None,
-    gains: Gains | None = None,
-    reference: Trajectory | None = None,
-    faults: FaultSchedule | None = None,
-    coriolis: str = "zero",
-    restoring: str = "zero",
-    main_thruster=None,
-    surface_authority: str = "constant",
-    remove_failed: bool = False,
-    name: str = "auv",
+def compile_loop(
+    diagram: ct.InterconnectedSystem, *, name: str | None = None
 ) -> ct.NonlinearIOSystem:
-    """The closed loop of Figure 5 as one compiled ``ct.nlsys``.
+    """Compile a diagram into one ``ct.nlsys`` that runs its blocks' kernels.
 
     Parameters
     ----------
-    controller, allocation, actuator_model, vehicle, gains, reference, faults, \
-coriolis, restoring, name
-        As for :func:`auvblocks.closed_loop`.
-    main_thruster, surface_authority, remove_failed
-        The flight options of :func:`auvblocks.closed_loop`; only their defaults
-        (no main thruster, constant surface authority, failed actuator kept) are
-        fused. Anything else raises :class:`ParameterError`: build that loop with
-        :func:`auvblocks.closed_loop` (``Scenario(path="diagram")``).
+    diagram : ct.InterconnectedSystem
+        A diagram of blocks with kernels, e.g. :func:`auvblocks.closed_loop`'s, a
+        re-wired one, or :func:`auvblocks.sim.diagram.break_loop`'s.
+    name : str, optional
+        System name; default the diagram's.
 
     Returns
     -------
     ct.NonlinearIOSystem
-        Inputs ``Delta_X .. Delta_N`` [N, N m]; outputs
-        :data:`auvblocks.diagram.DIAGRAM_OUTPUTS`; states :data:`FUSED_STATES`
-        (the interconnect's names and order). Attribute ``fused``: the
-        :class:`FusedLoop` behind it.
-
-    Notes
-    -----
-    Same equations as the diagram (Eqs. 1-2, 3-4 or 30, 13, 14/18, 36-39),
-    evaluated in one call instead of python-control's fixed-point pass over ten
-    blocks: 50-100 times cheaper per right-hand-side evaluation (measured in
-    ``analysis/bench/run.py``).
+        Same inputs, outputs and states (names and order) as ``diagram``;
+        attribute ``compiled``: the :class:`CompiledLoop`.
     """
-    for arg, value, default in (
-        ("main_thruster", main_thruster, None),
-        ("surface_authority", surface_authority, "constant"),
-        ("remove_failed", remove_failed, False),
-    ):
-        if value != default:
-            raise ParameterError(
-                f"fused_closed_loop supports only {arg}={default!r}, got {value!r}; use "
-                f"auvblocks.closed_loop (the block diagram) for this option"
-            )
-    allocation, vehicle, gains, reference, faults = resolve_options(
-        controller, allocation, actuator_model, vehicle, gains, reference, faults
-    )
-    choice(coriolis, "coriolis", CORIOLIS_OPTIONS)
-    choice(restoring, "restoring", RESTORING_OPTIONS)
-    for value, arg, kind in (
-        (vehicle, "vehicle", Vehicle),
-        (gains, "gains", Gains),
-        (reference, "reference", Trajectory),
-        (faults, "faults", FaultSchedule),
-    ):
-        if not isinstance(value, kind):
-            raise TypeError(f"{arg} must be a {kind.__name__}, got {type(value).__name__}")
-    P = pack_parameters(
-        controller=controller,
-        actuator_model=actuator_model,
-        vehicle=vehicle,
-        gains=gains,
-        coriolis=coriolis,
-        restoring=restoring,
-    )
-    matrix_of = _ALLOCATION_MATRICES[allocation]
-    Bm = np.stack([matrix_of(k, vehicle.L_f, vehicle.L_a) for k in sorted(FAULT_STATES)])
-    loop = FusedLoop(P, Bm, reference, faults)
+    return CompiledLoop(diagram).system(name)
 
-    def updfcn(t, x, u, params):
-        return loop.rhs(t, x, u)
 
-    def outfcn(t, x, u, params):
-        return loop.output(t, x, u)
+def compiled_closed_loop(
+    options: LoopOptions | None = None, *, name: str = "auv", **fields
+) -> ct.NonlinearIOSystem:
+    """The closed loop of Figure 5, compiled: ``compile_loop(closed_loop(...))``.
 
-    sys = ct.nlsys(
-        updfcn,
-        outfcn,
-        inputs=list(DELTA),
-        outputs=list(DIAGRAM_OUTPUTS),
-        states=list(FUSED_STATES),
-        name=name,
-    )
-    sys.fused = loop
-    return sys
+    Parameters
+    ----------
+    options : LoopOptions, optional
+        The loop description (a :class:`auvblocks.Scenario` is one).
+    name : str
+        System name.
+    **fields
+        Fields of :class:`LoopOptions` to set or override.
+
+    Returns
+    -------
+    ct.NonlinearIOSystem
+    """
+    return compile_loop(closed_loop(options, name=name, **fields))

@@ -15,25 +15,21 @@ import warnings
 
 import control as ct
 
-from .._checks import choice
-from ..blocks.actuators import ACTUATOR_MODELS, actuator
+from ..blocks.actuators import actuator, removed_actuator
 from ..blocks.allocation import (
-    SURFACE_AUTHORITY_OPTIONS,
     actuator_map,
     fault_tolerant_allocation,
     nominal_allocation,
     pseudo_inverse_allocation,
 )
-from ..blocks.controllers import CONTROLLERS, model_based_pid, saturation_aware_pid
-from ..blocks.faults import FAULTS, FaultSchedule, fault_detector, fault_schedule
-from ..blocks.main_thruster import SurgeLoop, removed_actuator
-from ..blocks.main_thruster import main_thruster as _main_thruster_block
+from ..blocks.controllers import model_based_pid, saturation_aware_pid
+from ..blocks.faults import fault_detector, fault_schedule
+from ..blocks.main_thruster import main_thruster as main_thruster_block
 from ..blocks.plant import fossen_plant
-from ..blocks.reference import Trajectory, ramp_reference, reference_block
+from ..blocks.reference import reference_block
 from ..exceptions import ParameterError, SignalError
-from ..model.params import Gains, Vehicle, paper_gains, paper_vehicle
 from ..model.signals import (
-    ACTUATORS,
+    ACTUATOR_TABLE,
     COMMANDS,
     DELTA,
     DELTA_SIGNAL,
@@ -47,16 +43,18 @@ from ..model.signals import (
     RATES,
     TAU,
     TAUC,
+    fault_index,
 )
+from .options import LoopOptions
 
 __all__ = [
-    "ALLOCATIONS",
     "DIAGRAM_OUTPUTS",
     "LOOP_SIGNALS",
     "diagram_blocks",
     "closed_loop",
     "checked_interconnect",
-    "default_allocation",
+    "loop_options",
+    "diagram_outputs",
     "break_loop",
     "cut_input_name",
 ]
@@ -65,9 +63,7 @@ __all__ = [
 #: and the heave and pitch controller outputs.
 LOOP_SIGNALS = ("u_f", "u_a", "u_y", "tauc_Z", "tauc_M")
 
-ALLOCATIONS = ("nominal", "fault_tolerant", "pseudo_inverse")
-
-#: Outputs of the closed loop, in this order.
+#: Outputs of the closed loop, in this order (and ``X_main`` last in flight).
 DIAGRAM_OUTPUTS = (
     ETA
     + NU
@@ -89,88 +85,91 @@ _ALLOCATION_FACTORIES = {
 }
 
 
-def default_allocation(controller: str) -> str:
-    """The paper's pairing: baseline with Eq. 14 (fixed), proposed with Eq. 18 (switched)."""
-    return "nominal" if controller == "baseline" else "fault_tolerant"
+def loop_options(options: LoopOptions | None = None, **fields) -> LoopOptions:
+    """A :class:`LoopOptions` from an options object and/or its fields.
 
+    Parameters
+    ----------
+    options : LoopOptions, optional
+        A description to start from (a :class:`auvblocks.Scenario` is one).
+    **fields
+        Fields of :class:`LoopOptions` to set or override.
 
-def resolve_options(
-    controller: str,
-    allocation: str | None,
-    actuator_model: str,
-    vehicle: Vehicle | None,
-    gains: Gains | None,
-    reference: Trajectory | None,
-    faults: FaultSchedule | None,
-):
-    """Check the closed loop's options and fill in the paper's defaults.
-
-    Returns (allocation, vehicle, gains, reference, faults). Shared by
-    :func:`diagram_blocks` and :func:`auvblocks.fused.fused_closed_loop`, so the
-    two build the same loop from the same arguments.
+    Returns
+    -------
+    LoopOptions
     """
-    choice(controller, "controller", CONTROLLERS)
-    allocation = default_allocation(controller) if allocation is None else allocation
-    choice(allocation, "allocation", ALLOCATIONS)
-    choice(actuator_model, "actuator_model", ACTUATOR_MODELS)
-    vehicle = paper_vehicle() if vehicle is None else vehicle
-    gains = paper_gains() if gains is None else gains
-    reference = ramp_reference() if reference is None else reference
-    faults = FaultSchedule() if faults is None else faults
-    return allocation, vehicle, gains, reference, faults
+    if options is None:
+        return LoopOptions(**fields)
+    if not isinstance(options, LoopOptions):
+        raise ParameterError(f"options must be a LoopOptions, got {options!r}")
+    base = options.loop_options()
+    if not fields:
+        return base
+    unknown = sorted(set(fields) - set(LoopOptions.__dataclass_fields__))
+    if unknown:
+        raise ParameterError(
+            f"unknown loop option(s) {unknown}; the options are "
+            f"{', '.join(LoopOptions.__dataclass_fields__)}"
+        )
+    return LoopOptions(
+        **{**{k: getattr(base, k) for k in LoopOptions.__dataclass_fields__}, **fields}
+    )
 
 
-def diagram_blocks(
-    *,
-    controller: str = "baseline",
-    allocation: str | None = None,
-    actuator_model: str = "filter_then_saturate",
-    vehicle: Vehicle | None = None,
-    gains: Gains | None = None,
-    reference: Trajectory | None = None,
-    faults: FaultSchedule | None = None,
-    coriolis: str = "zero",
-    restoring: str = "zero",
-    main_thruster: SurgeLoop | None = None,
-    surface_authority: str = "constant",
-    remove_failed: bool = False,
-) -> dict[str, ct.NonlinearIOSystem]:
+def diagram_outputs(options: LoopOptions) -> tuple[str, ...]:
+    """The closed loop's outputs for ``options``.
+
+    Parameters
+    ----------
+    options : LoopOptions
+        The loop description.
+
+    Returns
+    -------
+    tuple of str
+        :data:`DIAGRAM_OUTPUTS`, and ``X_main`` in flight.
+    """
+    return DIAGRAM_OUTPUTS + ((MAIN_THRUST,) if options.main_thruster is not None else ())
+
+
+def diagram_blocks(options: LoopOptions | None = None, **fields) -> dict[str, ct.NonlinearIOSystem]:
     """The blocks of Figure 5, by name, before they are wired.
 
-    Parameters are as for :func:`closed_loop`. Use this to swap or re-wire a
-    block and pass the list to :func:`checked_interconnect`.
+    Parameters
+    ----------
+    options : LoopOptions, optional
+        The loop description (a :class:`auvblocks.Scenario` is one).
+    **fields
+        Fields of :class:`LoopOptions` (set or override).
+
+    Returns
+    -------
+    dict of str to ct.NonlinearIOSystem
+        Swap or re-wire a block and pass the values to :func:`checked_interconnect`.
     """
-    allocation, vehicle, gains, reference, faults = resolve_options(
-        controller, allocation, actuator_model, vehicle, gains, reference, faults
-    )
-    choice(surface_authority, "surface_authority", SURFACE_AUTHORITY_OPTIONS)
-    if main_thruster is not None and not isinstance(main_thruster, SurgeLoop):
-        raise ParameterError(f"main_thruster must be a SurgeLoop or None, got {main_thruster!r}")
-    failed = FAULTS[faults.fault][0]
-    if remove_failed and failed is not None and faults.fault_time > 0:
-        raise ParameterError(
-            "remove_failed=True takes the failed actuator out of the diagram, so it must "
-            f"have failed from t = 0; got fault {faults.fault!r} at fault_time = "
-            f"{faults.fault_time} s"
-        )
-    law = model_based_pid if controller == "baseline" else saturation_aware_pid
+    opts = loop_options(options, **fields)
+    vehicle, gains = opts.plant_vehicle, opts.loop_gains
+    failed = fault_index(opts.fault)
+    law = model_based_pid if opts.controller == "baseline" else saturation_aware_pid
     blocks = {
-        "reference": reference_block(reference),
-        "controller": law(vehicle, gains, coriolis=coriolis),
-        "allocation": _ALLOCATION_FACTORIES[allocation](vehicle),
+        "reference": reference_block(opts.trajectory),
+        "controller": law(vehicle, gains, coriolis=opts.coriolis),
+        "allocation": _ALLOCATION_FACTORIES[opts.allocation_method](vehicle),
     }
-    for k, which in enumerate(ACTUATORS):
-        if remove_failed and failed == k:
-            blocks[f"act_{which}"] = removed_actuator(which)
+    for act in ACTUATOR_TABLE:
+        if opts.remove_failed and failed == act.index:
+            blocks[act.block] = removed_actuator(act.key)
         else:
-            blocks[f"act_{which}"] = actuator(which, vehicle, model=actuator_model)
+            blocks[act.block] = actuator(act.key, vehicle, model=opts.actuator_model)
+    loop = opts.main_thruster
     blocks["actuator_map"] = actuator_map(
-        vehicle, main_thruster=main_thruster is not None, surface_authority=surface_authority
+        vehicle, main_thruster=loop is not None, surface_authority=opts.surface_authority
     )
-    if main_thruster is not None:
-        blocks["main_thruster"] = _main_thruster_block(vehicle, main_thruster)
-    blocks["plant"] = fossen_plant(vehicle, coriolis=coriolis, restoring=restoring)
-    blocks["faults"] = fault_schedule(faults)
+    if loop is not None:
+        blocks["main_thruster"] = main_thruster_block(vehicle, loop)
+    blocks["plant"] = fossen_plant(vehicle, coriolis=opts.coriolis, restoring=opts.restoring)
+    blocks["faults"] = fault_schedule(opts.faults)
     blocks["detector"] = fault_detector()
     return blocks
 
@@ -200,76 +199,36 @@ def checked_interconnect(blocks, *, inputs, outputs, name: str = "auv", **kwargs
 
 
 def closed_loop(
-    *,
-    controller: str = "baseline",
-    allocation: str | None = None,
-    actuator_model: str = "filter_then_saturate",
-    vehicle: Vehicle | None = None,
-    gains: Gains | None = None,
-    reference: Trajectory | None = None,
-    faults: FaultSchedule | None = None,
-    coriolis: str = "zero",
-    restoring: str = "zero",
-    main_thruster: SurgeLoop | None = None,
-    surface_authority: str = "constant",
-    remove_failed: bool = False,
-    name: str = "auv",
+    options: LoopOptions | None = None, *, name: str = "auv", **fields
 ) -> ct.InterconnectedSystem:
     """The closed loop of Figure 5 as one python-control system.
 
     Parameters
     ----------
-    controller : {"baseline", "proposed"}
-        Model-based PID (Eq. 3) or the saturation-aware law (Eq. 30).
-    allocation : {"nominal", "fault_tolerant", "pseudo_inverse"}, optional
-        Fixed B_bar(0) (Eq. 14), switched B_bar(delta) (Eq. 18) or the
-        Moore-Penrose allocation. Default: nominal for the baseline,
-        fault_tolerant for the proposed controller (the paper's pairing).
-    actuator_model : {"filter_then_saturate", "saturate_then_filter"}
-        Which reading of Eqs. 36-39 the actuators use.
-    vehicle, gains : Vehicle, Gains, optional
-        Default: Table 2.
-    reference : Trajectory, optional
-        Default: the paper's 50 m ramp in 5 s.
-    faults : FaultSchedule, optional
-        Default: no fault.
-    coriolis, restoring : str
-        Model options of :func:`auvblocks.plant.fossen_plant`.
-    main_thruster : SurgeLoop, optional
-        Add the main (surge) thruster of Figure 3 in a surge-speed loop
-        (:func:`auvblocks.analysis_blocks.main_thruster`); its force ``X_main``
-        becomes tau_X. Default None: no surge force, as in the paper.
-    surface_authority : {"constant", "speed_squared"}
-        The control surface's moment is M_y (the paper) or (u / u_ref)^2 M_y
-        (:func:`auvblocks.allocation.actuator_map`).
-    remove_failed : bool
-        Replace the actuator that ``faults`` fails (at t = 0) by
-        :func:`auvblocks.analysis_blocks.removed_actuator` (for linear analysis).
+    options : LoopOptions, optional
+        The loop description (a :class:`auvblocks.Scenario` is one); default the
+        paper's loop with the baseline controller and no fault.
+    name : str
+        Name of the interconnected system.
+    **fields
+        Fields of :class:`LoopOptions` to set or override: ``controller``,
+        ``allocation``, ``actuator_model``, ``fault``, ``fault_time``,
+        ``reference``, ``vehicle``, ``gains``, ``coriolis``, ``restoring``,
+        ``speed``, ``surge_loop``, ``surface_authority``, ``remove_failed``.
 
     Returns
     -------
     ct.InterconnectedSystem
         Inputs: the disturbance ``Delta_X .. Delta_N`` [N, N m]. Outputs:
-        :data:`DIAGRAM_OUTPUTS` (and ``X_main`` with a main thruster). States:
-        ``plant_*``, ``act_f_xi``, ..., ``controller_Delta_hat_*`` (and
-        ``main_thruster_surge_int``).
+        :data:`DIAGRAM_OUTPUTS` (and ``X_main`` in flight). States:
+        ``controller_Delta_hat_*``, ``act_f_xi``, ..., ``plant_*`` (and
+        ``main_thruster_surge_int`` in flight).
     """
-    blocks = diagram_blocks(
-        controller=controller,
-        allocation=allocation,
-        actuator_model=actuator_model,
-        vehicle=vehicle,
-        gains=gains,
-        reference=reference,
-        faults=faults,
-        coriolis=coriolis,
-        restoring=restoring,
-        main_thruster=main_thruster,
-        surface_authority=surface_authority,
-        remove_failed=remove_failed,
+    opts = loop_options(options, **fields)
+    blocks = diagram_blocks(opts)
+    return checked_interconnect(
+        blocks.values(), inputs=DELTA, outputs=diagram_outputs(opts), name=name
     )
-    outputs = DIAGRAM_OUTPUTS + ((MAIN_THRUST,) if main_thruster is not None else ())
-    return checked_interconnect(blocks.values(), inputs=DELTA, outputs=outputs, name=name)
 
 
 def cut_input_name(signal: str) -> str:

@@ -6,49 +6,50 @@ onsets), restarting the solver at each one, and joins the pieces into one
 ``TimeResponseData``. At an event time the response holds two samples: the
 value just before and just after.
 
-Two equivalent systems can be integrated (``Scenario.path``): ``"fused"`` (the
-default), one compiled system from :func:`auvblocks.fused.fused_closed_loop`,
-or ``"diagram"``, the ten-block ``ct.interconnect`` of
-:func:`auvblocks.closed_loop`. They have the same states, inputs and outputs
-and give the same trajectories; the fused one is 15-40 times faster end to end
-(``analysis/bench/run.py``).
+Two executions of one loop description can be integrated (``Scenario.path``):
+``"compiled"`` (the default), the diagram compiled by
+:func:`auvblocks.sim.compiled.compile_loop`, or ``"diagram"``, the
+``ct.interconnect`` of the blocks (:func:`auvblocks.closed_loop`). They have the
+same states, inputs and outputs and give the same trajectories; the compiled one
+is 15-40 times faster end to end (``analysis/bench/run.py``).
 """
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
 import control as ct
 import numpy as np
 import scipy.integrate
+from numpy.typing import NDArray
 
 from .._checks import choice, real
-from ..blocks.actuators import ACTUATOR_MODELS
 from ..blocks.controllers import CONTROLLERS
-from ..blocks.faults import FAULTS, FaultSchedule
-from ..blocks.plant import CORIOLIS_OPTIONS, RESTORING_OPTIONS
-from ..blocks.reference import Trajectory, ramp_reference
-from ..exceptions import AuvblocksError, ParameterError, SimulationError
-from ..model.params import Gains, Vehicle, paper_gains, paper_vehicle
-from ..sim.compiled import FusedLoop, fused_closed_loop
-from ..sim.diagram import ALLOCATIONS, closed_loop
+from ..exceptions import AuvblocksError, ParameterError, SimulationError, SingularityError
+from ..model.gnc import PITCH_SINGULARITY_TOL
+from .compiled import CompiledLoop, compile_loop
+from .diagram import closed_loop
+from .options import LoopOptions
 
 __all__ = [
     "Scenario",
+    "ScenarioResponse",
     "SolverOptions",
     "simulate",
     "paper_scenarios",
     "SOLVERS",
     "PATHS",
     "event_times",
+    "segment_grid",
     "default_solver",
 ]
 
 SOLVERS = ("Radau", "BDF", "LSODA", "RK45", "DOP853", "RK23")
 
-#: How a scenario's closed loop is built: one compiled system, or the block diagram.
-PATHS = ("fused", "diagram")
+#: How a scenario's closed loop is built: compiled from the diagram, or the diagram itself.
+PATHS = ("compiled", "diagram")
 
 
 @dataclass(frozen=True)
@@ -96,27 +97,20 @@ def default_solver(controller: str) -> SolverOptions:
     return SolverOptions(method="LSODA", rtol=1e-6, atol=1e-8)
 
 
-@dataclass(frozen=True)
-class Scenario:
-    """One simulation: controller, fault, reference, horizon and solver.
+@dataclass(frozen=True, kw_only=True)
+class Scenario(LoopOptions):
+    """One simulation: a loop description (:class:`LoopOptions`) plus horizon and solver.
+
+    Every field of :class:`LoopOptions` (controller, allocation, actuator_model,
+    fault, fault_time, reference, vehicle, gains, coriolis, restoring, speed,
+    surge_loop, surface_authority, remove_failed) is a field of a scenario, with
+    the same defaults; a scenario adds:
 
     Attributes
     ----------
-    controller : {"baseline", "proposed"}
-    fault : {None, "aft", "surface"}
-    fault_time : float
-        Onset of the fault [s]; 0 <= fault_time < duration when a fault is set.
     duration : float
-        Horizon [s] (300 s: the horizon that reproduces the paper's RMS).
-    actuator_model : {"filter_then_saturate", "saturate_then_filter"}
-    allocation : {None, "nominal", "fault_tolerant", "pseudo_inverse"}
-        None: the paper's pairing (nominal for baseline, switched for proposed).
-    reference : Trajectory, optional
-        Default: the paper's ramp to 50 m in 5 s with 0.01 s corner pulses.
-    vehicle, gains : optional
-        Default: Table 2.
-    coriolis, restoring : str
-        Plant/controller model options (default: zero, as in the paper).
+        Horizon [s] (300 s: the horizon that reproduces the paper's RMS); a fault
+        must start before it.
     solver : SolverOptions, optional
         Default: :func:`default_solver` for the controller (chosen by the solver
         study, ``analysis/solver_study.md``).
@@ -124,91 +118,80 @@ class Scenario:
         Output sampling interval [s].
     name : str
         A label (the paper's scenarios are ``baseline_aft`` etc.).
-    path : {"fused", "diagram"}
-        Integrate the compiled single system (default) or the block diagram;
-        the two are equivalent (same states, outputs and trajectories).
+    path : {"compiled", "diagram"}
+        Integrate the compiled loop (default) or the block diagram; the two are
+        the same loop (same states, outputs and trajectories).
+
+    Notes
+    -----
+    With ``speed > 0`` the run starts in level flight: surge velocity ``speed``,
+    the main thruster's integrator at zero (its feed-forward holds the speed),
+    everything else at rest. In the paper's model (no Coriolis, no restoring
+    forces) that is an equilibrium; with ``coriolis="m2c"`` or
+    ``restoring="gvect"`` it is only the starting point.
     """
 
-    controller: str = "baseline"
-    fault: str | None = None
-    fault_time: float = 0.0
     duration: float = 300.0
-    actuator_model: str = "filter_then_saturate"
-    allocation: str | None = None
-    reference: Trajectory | None = None
-    vehicle: Vehicle | None = None
-    gains: Gains | None = None
-    coriolis: str = "zero"
-    restoring: str = "zero"
     solver: SolverOptions | None = None
     dt: float = 0.05
     name: str = ""
-    path: str = "fused"
+    path: str = "compiled"
 
     def __post_init__(self):
-        choice(self.controller, "controller", CONTROLLERS)
-        choice(self.fault, "fault", tuple(FAULTS))
-        choice(self.actuator_model, "actuator_model", ACTUATOR_MODELS)
-        if self.allocation is not None:
-            choice(self.allocation, "allocation", ALLOCATIONS)
-        choice(self.coriolis, "coriolis", CORIOLIS_OPTIONS)
-        choice(self.restoring, "restoring", RESTORING_OPTIONS)
+        super().__post_init__()
         duration = real(self.duration, "duration", lo=0.0, lo_open=True)
-        ft = real(self.fault_time, "fault_time", lo=0.0)
-        if self.fault is not None and ft >= duration:
+        if self.fault is not None and self.fault_time >= duration:
             raise ParameterError(
                 f"fault_time must be before the end of the horizon (duration = {duration} s), "
-                f"got {ft} s"
+                f"got {self.fault_time} s"
             )
         dt = real(self.dt, "dt", lo=0.0, lo_open=True, hi=duration)
-        for field_name, value in (("duration", duration), ("fault_time", ft), ("dt", dt)):
-            object.__setattr__(self, field_name, value)
-        if self.reference is not None and not isinstance(self.reference, Trajectory):
-            raise ParameterError(f"reference must be a Trajectory, got {self.reference!r}")
-        if self.vehicle is not None and not isinstance(self.vehicle, Vehicle):
-            raise ParameterError(f"vehicle must be a Vehicle, got {self.vehicle!r}")
-        if self.gains is not None and not isinstance(self.gains, Gains):
-            raise ParameterError(f"gains must be a Gains, got {self.gains!r}")
+        object.__setattr__(self, "duration", duration)
+        object.__setattr__(self, "dt", dt)
         choice(self.path, "path", PATHS)
         if self.solver is None:
             object.__setattr__(self, "solver", default_solver(self.controller))
         if not isinstance(self.solver, SolverOptions):
             raise ParameterError(f"solver must be a SolverOptions, got {self.solver!r}")
+        if not isinstance(self.name, str):
+            raise ParameterError(f"name must be a str, got {self.name!r}")
         if not self.name:
             object.__setattr__(self, "name", f"{self.controller}_{self.fault or 'none'}")
-
-    @property
-    def faults(self) -> FaultSchedule:
-        return FaultSchedule(self.fault, self.fault_time if self.fault else 0.0)
-
-    @property
-    def trajectory(self) -> Trajectory:
-        return ramp_reference() if self.reference is None else self.reference
 
     def system(self, path: str | None = None) -> ct.NonlinearIOSystem:
         """The closed loop of this scenario (Figure 5).
 
         Parameters
         ----------
-        path : {"fused", "diagram"}, optional
-            Default: ``self.path``. ``"fused"`` gives one compiled ``ct.nlsys``
-            (:func:`auvblocks.fused.fused_closed_loop`), ``"diagram"`` the
-            ``ct.interconnect`` of the ten blocks; both take the same options.
+        path : {"compiled", "diagram"}, optional
+            Default: ``self.path``. ``"compiled"`` gives one compiled ``ct.nlsys``
+            (:func:`auvblocks.sim.compiled.compile_loop` of the diagram),
+            ``"diagram"`` the ``ct.interconnect`` of the blocks.
+
+        Returns
+        -------
+        ct.NonlinearIOSystem
         """
         path = self.path if path is None else choice(path, "path", PATHS)
-        build = fused_closed_loop if path == "fused" else closed_loop
-        return build(
-            controller=self.controller,
-            allocation=self.allocation,
-            actuator_model=self.actuator_model,
-            vehicle=self.vehicle or paper_vehicle(),
-            gains=self.gains or paper_gains(),
-            reference=self.trajectory,
-            faults=self.faults,
-            coriolis=self.coriolis,
-            restoring=self.restoring,
-            name=self.name,
-        )
+        diagram = closed_loop(self, name=self.name)
+        return compile_loop(diagram) if path == "compiled" else diagram
+
+    def initial_state(self, system: ct.NonlinearIOSystem) -> NDArray[np.float64]:
+        """The state the run starts from: at rest, or in level flight at ``speed``.
+
+        Parameters
+        ----------
+        system : ct.NonlinearIOSystem
+            The closed loop (its state names locate the surge velocity).
+
+        Returns
+        -------
+        (nstates,) array
+        """
+        x0 = np.zeros(system.nstates)
+        if self.speed:
+            x0[list(system.state_labels).index("plant_u")] = self.speed
+        return x0
 
 
 def paper_scenarios(actuator_model: str = "filter_then_saturate", **kwargs) -> dict[str, Scenario]:
@@ -235,66 +218,87 @@ def event_times(scenario: Scenario) -> np.ndarray:
     return np.array(sorted(t for t in ev if 0.0 <= t <= T))
 
 
-def _segment_grid(a: float, b: float, dt: float) -> np.ndarray:
+def segment_grid(a: float, b: float, dt: float) -> np.ndarray:
+    """Output times of the segment [a, b]: both ends and the multiples of dt inside.
+
+    Parameters
+    ----------
+    a, b : float
+        Segment ends [s].
+    dt : float
+        Sampling interval [s].
+
+    Returns
+    -------
+    (n,) array
+    """
     k0 = int(np.floor(a / dt + 1e-9)) + 1
     k1 = int(np.ceil(b / dt - 1e-9)) - 1
     inner = dt * np.arange(k0, k1 + 1) if k1 >= k0 else np.empty(0)
     return np.concatenate([[a], inner, [b]])
 
 
-def simulate(
-    scenario: Scenario, *, system: ct.NonlinearIOSystem | None = None, disturbance=None
-) -> ct.TimeResponseData:
-    """Simulate a scenario, exactly at its event times.
+class ScenarioResponse(ct.TimeResponseData):
+    """The response of :func:`simulate`: a ``ct.TimeResponseData`` and how it was made.
 
-    Parameters
+    Signals, states and inputs by name as in any python-control response
+    (``resp.outputs[resp.output_labels.index("z")]``, ``resp.to_pandas()``). At
+    each event time (a reference corner, a fault onset) the response holds two
+    samples at the same time: the value just before and just after.
+
+    Attributes
     ----------
     scenario : Scenario
-    system : ct.NonlinearIOSystem, optional
-        The closed loop to integrate; default ``scenario.system()`` (fused or
-        diagram, by ``scenario.path``). Any system with the inputs and outputs
-        of :func:`auvblocks.closed_loop` works; a system made by
-        :func:`auvblocks.fused.fused_closed_loop` is integrated through its
-        compiled kernel directly.
-    disturbance : callable, optional
-        ``disturbance(t) -> (6,)`` inertial disturbance Delta [N, N m]; default 0.
-
-    Returns
-    -------
-    ct.TimeResponseData
-        Time [s], outputs and states by name (angles in rad). Extra attributes:
-        ``scenario``, ``nfev`` (right-hand-side evaluations, Jacobian ones
-        included), ``wall_time`` [s], ``segments`` (event times).
+        What was simulated.
+    nfev : int
+        Right-hand-side evaluations (Jacobian ones included).
+    wall_time : float
+        Wall-clock time of the integration and output evaluation [s].
+    segments : (k,) array
+        The event times that bound the integrated segments [s].
     """
-    if not isinstance(scenario, Scenario):
-        raise ParameterError(f"scenario must be a Scenario, got {type(scenario).__name__}")
-    sys = scenario.system() if system is None else system
+
+    scenario: Scenario
+    nfev: int
+    wall_time: float
+    segments: NDArray[np.float64]
+
+
+def _segment_rhs(sys, compiled, b, disturbance, theta_index):
+    """f(t, x) on a segment ending at b: sources read at their left limit at t = b."""
+    cos, tol = math.cos, PITCH_SINGULARITY_TOL
+    if compiled is not None:
+        g = compiled.rhs_function(b, disturbance)
+    else:
+        b_minus = float(np.nextafter(b, -np.inf))
+
+        def g(t, x):
+            return sys.dynamics(t if t < b else b_minus, x, disturbance(t))
+
+    if theta_index is None:
+        return g
+
+    def f(t, x):
+        if abs(cos(x[theta_index])) < tol:
+            raise SingularityError(
+                f"block 'plant' at t = {t:.9g} s: zyx Euler kinematics are singular at "
+                f"theta = {math.degrees(x[theta_index]):.6g} deg"
+            )
+        return g(t, x)
+
+    return f
+
+
+def _integrate(scenario, sys, compiled, disturbance, events):
+    """Integrate segment by segment; returns (t, X, segment sizes, nfev)."""
     opts = scenario.solver
-    if disturbance is None:
-        zero = np.zeros(sys.ninputs)
-
-        def disturbance(t):
-            return zero
-
-    fused = getattr(sys, "fused", None)
-    fused = fused if isinstance(fused, FusedLoop) else None
-    events = event_times(scenario)
-    x = np.zeros(sys.nstates)
+    labels = list(sys.state_labels)
+    theta_index = labels.index("plant_theta") if "plant_theta" in labels else None
+    x = scenario.initial_state(sys)
     ts, xs, nfev = [], [], 0
-    start = time.perf_counter()
-
-    for a, b in zip(events[:-1], events[1:], strict=False):
-        # The solver evaluates the right-hand side at t = b, which still belongs to this
-        # segment: the system is asked for its left limit there (time just before b).
-        if fused is not None:
-            rhs = fused.segment_rhs(a, b, disturbance)
-        else:
-            b_minus = float(np.nextafter(b, -np.inf))
-
-            def rhs(t, xx, b=b, b_minus=b_minus):
-                return sys.dynamics(t if t < b else b_minus, xx, disturbance(t))
-
-        grid = _segment_grid(a, b, scenario.dt)
+    for a, b in zip(events[:-1], events[1:], strict=True):
+        rhs = _segment_rhs(sys, compiled, b, disturbance, theta_index)
+        grid = segment_grid(a, b, scenario.dt)
         try:
             sol = scipy.integrate.solve_ivp(
                 rhs,
@@ -321,35 +325,63 @@ def simulate(
         ts.append(st)
         xs.append(np.asarray(sol.y, dtype=float).reshape(sys.nstates, st.size))
         x = xs[-1][:, -1].copy()
-    t = np.concatenate(ts)
-    X = np.concatenate(xs, axis=1)
+    return np.concatenate(ts), np.concatenate(xs, axis=1), [len(s) for s in ts], nfev
+
+
+def simulate(
+    scenario: Scenario,
+    *,
+    system: ct.NonlinearIOSystem | None = None,
+    disturbance=None,
+) -> ScenarioResponse:
+    """Simulate a scenario, exactly at its event times.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        What to simulate.
+    system : ct.NonlinearIOSystem, optional
+        The closed loop to integrate; default ``scenario.system()`` (compiled or
+        diagram, by ``scenario.path``). A system made by
+        :func:`auvblocks.sim.compiled.compile_loop` is integrated through its
+        compiled evaluator directly.
+    disturbance : callable, optional
+        ``disturbance(t) -> (6,)`` inertial disturbance Delta [N, N m]; default 0.
+
+    Returns
+    -------
+    ScenarioResponse
+        Time [s], outputs and states by name (angles in rad), and how the run went.
+    """
+    if not isinstance(scenario, Scenario):
+        raise ParameterError(f"scenario must be a Scenario, got {type(scenario).__name__}")
+    sys = scenario.system() if system is None else system
+    if disturbance is None:
+        zero = np.zeros(sys.ninputs)
+
+        def disturbance(t):
+            return zero
+
+    compiled = getattr(sys, "compiled", None)
+    compiled = compiled if isinstance(compiled, CompiledLoop) else None
+    events = event_times(scenario)
+    start = time.perf_counter()
+    t, X, sizes, nfev = _integrate(scenario, sys, compiled, disturbance, events)
     U = np.stack([np.asarray(disturbance(tk), dtype=float) for tk in t], axis=1)
     # At an event the response holds two samples: the one that ends a segment must see
     # that segment's signals (the left limit) and the one that starts the next its
     # post-event signals: outputs are evaluated with the time nudged into the segment
     # that the sample belongs to.
-    first = np.cumsum([len(seg) for seg in ts])[:-1]
+    first = np.cumsum(sizes)[:-1]
     t_signals = t.copy()
     t_signals[first] = np.nextafter(t[first], np.inf)
     t_signals[first - 1] = np.nextafter(t[first - 1], -np.inf)
-    if fused is not None:
-        # the fault signals are constant on each segment: read them once per segment
-        health = np.empty((3, t.size))
-        deltas = np.empty(t.size, dtype=np.int64)
-        for (a, b), lo, hi in zip(
-            zip(events[:-1], events[1:], strict=False),
-            np.r_[0, first],
-            np.r_[first, t.size],
-            strict=False,
-        ):
-            h, d = fused.signals(0.5 * (a + b))
-            health[:, lo:hi] = h[:, None]
-            deltas[lo:hi] = d
-        Y = fused.outputs(t, X, U, signal_times=t_signals, health=health, deltas=deltas)
+    if compiled is not None:
+        Y = compiled.outputs(t_signals, X, U)
     else:
         Y = np.stack([sys.output(tk, X[:, k], U[:, k]) for k, tk in enumerate(t_signals)], axis=1)
     wall = time.perf_counter() - start
-    resp = ct.TimeResponseData(
+    resp = ScenarioResponse(
         t,
         Y,
         X,

@@ -1,0 +1,184 @@
+"""The one description of the closed loop: :class:`LoopOptions`.
+
+Every builder of the loop (:func:`auvblocks.closed_loop`, the compiled loop, the
+linear analysis, the reports, the campaigns and the command line) takes this one
+frozen, validated object, so the options and their defaults live in one place.
+:class:`auvblocks.Scenario` extends it with what a simulation adds (horizon,
+sampling, solver).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .._checks import choice, real
+from ..blocks.actuators import ACTUATOR_MODELS
+from ..blocks.allocation import ALLOCATION_MATRICES, SURFACE_AUTHORITY_OPTIONS
+from ..blocks.controllers import CONTROLLERS
+from ..blocks.faults import FaultSchedule
+from ..blocks.main_thruster import SurgeLoop
+from ..blocks.plant import CORIOLIS_OPTIONS, RESTORING_OPTIONS
+from ..blocks.reference import Trajectory, ramp_reference
+from ..exceptions import ParameterError
+from ..model.params import Gains, Vehicle, paper_gains, paper_vehicle
+from ..model.signals import FAULT_NAMES
+
+__all__ = ["LoopOptions", "ALLOCATIONS", "default_allocation", "MAX_SPEED"]
+
+#: The allocation methods the loop can use.
+ALLOCATIONS = tuple(ALLOCATION_MATRICES)
+
+#: Largest surge speed a loop description accepts [m/s] (the main thruster's 200 N
+#: limit holds the Table 2 hull up to about 2.4 m/s).
+MAX_SPEED = 5.0
+
+
+def default_allocation(controller: str) -> str:
+    """The paper's pairing: baseline with Eq. 14 (fixed), proposed with Eq. 18 (switched).
+
+    Parameters
+    ----------
+    controller : {"baseline", "proposed"}
+        The control law.
+
+    Returns
+    -------
+    str
+    """
+    return "nominal" if controller == "baseline" else "fault_tolerant"
+
+
+def _instance(value, name: str, kind: type, *, optional: bool = True):
+    if value is None and optional:
+        return None
+    if not isinstance(value, kind):
+        raise ParameterError(f"{name} must be a {kind.__name__}, got {value!r}")
+    return value
+
+
+@dataclass(frozen=True)
+class LoopOptions:
+    """What the closed loop of Figure 5 is made of.
+
+    Attributes
+    ----------
+    controller : {"baseline", "proposed"}
+        Model-based PID (Eq. 3) or the saturation-aware law (Eq. 30).
+    allocation : {None, "nominal", "fault_tolerant", "pseudo_inverse"}
+        None: the paper's pairing (:func:`default_allocation`); see
+        :attr:`allocation_method`.
+    actuator_model : {"filter_then_saturate", "saturate_then_filter"}
+        Which reading of Eqs. 36-39 the actuators use.
+    fault : {None, "aft", "surface"}
+        The actuator that fails (None: no fault).
+    fault_time : float
+        Its onset [s]; >= 0.
+    reference : Trajectory, optional
+        Default: the paper's 50 m ramp in 5 s with 0.01 s corner pulses.
+    vehicle, gains : Vehicle, Gains, optional
+        Default: Table 2.
+    coriolis : {"zero", "m2c"}
+        C(nu) = 0 (the paper) or Fossen's m2c, in the plant and the control law.
+    restoring : {"zero", "gvect"}
+        g(eta) = 0 (the paper) or Fossen's gvect, in the plant.
+    speed : float
+        Surge speed [m/s]. 0 (the default) is the paper's hover: no surge force.
+        Above 0 the main thruster of Figure 3 holds this speed in a surge loop,
+        and a scenario starts trimmed in level flight at it.
+    surge_loop : SurgeLoop, optional
+        Gains of the main thruster's loop; default ``SurgeLoop(speed=speed)``.
+        Only with ``speed > 0``; its speed must equal ``speed``.
+    surface_authority : {"constant", "speed_squared"}
+        The surface's moment is M_y (the paper) or (u / u_ref)^2 M_y.
+    remove_failed : bool
+        Replace the failed actuator by a block with zero output (linear analysis;
+        the fault must then hold from t = 0).
+    """
+
+    controller: str = "baseline"
+    allocation: str | None = None
+    actuator_model: str = "filter_then_saturate"
+    fault: str | None = None
+    fault_time: float = 0.0
+    reference: Trajectory | None = None
+    vehicle: Vehicle | None = None
+    gains: Gains | None = None
+    coriolis: str = "zero"
+    restoring: str = "zero"
+    speed: float = 0.0
+    surge_loop: SurgeLoop | None = None
+    surface_authority: str = "constant"
+    remove_failed: bool = False
+
+    def __post_init__(self):
+        choice(self.controller, "controller", CONTROLLERS)
+        if self.allocation is not None:
+            choice(self.allocation, "allocation", ALLOCATIONS)
+        choice(self.actuator_model, "actuator_model", ACTUATOR_MODELS)
+        choice(self.fault, "fault", FAULT_NAMES)
+        object.__setattr__(self, "fault_time", real(self.fault_time, "fault_time", lo=0.0))
+        _instance(self.reference, "reference", Trajectory)
+        _instance(self.vehicle, "vehicle", Vehicle)
+        _instance(self.gains, "gains", Gains)
+        choice(self.coriolis, "coriolis", CORIOLIS_OPTIONS)
+        choice(self.restoring, "restoring", RESTORING_OPTIONS)
+        speed = real(self.speed, "speed", lo=0.0, hi=MAX_SPEED)
+        object.__setattr__(self, "speed", speed)
+        loop = _instance(self.surge_loop, "surge_loop", SurgeLoop)
+        if loop is not None and speed == 0.0:
+            raise ParameterError("surge_loop needs speed > 0 (hover has no main thruster)")
+        if loop is not None and abs(loop.speed - speed) > 1e-12:
+            raise ParameterError(
+                f"surge_loop.speed = {loop.speed} m/s differs from speed = {speed} m/s"
+            )
+        choice(self.surface_authority, "surface_authority", SURFACE_AUTHORITY_OPTIONS)
+        if not isinstance(self.remove_failed, bool):
+            raise ParameterError(f"remove_failed must be True or False, got {self.remove_failed!r}")
+        if self.remove_failed and self.fault is not None and self.fault_time > 0:
+            raise ParameterError(
+                "remove_failed=True takes the failed actuator out of the diagram, so it must "
+                f"have failed from t = 0; got fault {self.fault!r} at fault_time = "
+                f"{self.fault_time} s"
+            )
+
+    @property
+    def allocation_method(self) -> str:
+        """The allocation used: ``allocation``, or the paper's pairing when it is None."""
+        return default_allocation(self.controller) if self.allocation is None else self.allocation
+
+    @property
+    def plant_vehicle(self) -> Vehicle:
+        """The vehicle (Table 2 unless set)."""
+        return paper_vehicle() if self.vehicle is None else self.vehicle
+
+    @property
+    def loop_gains(self) -> Gains:
+        """The gains (Table 2 unless set)."""
+        return paper_gains() if self.gains is None else self.gains
+
+    @property
+    def trajectory(self) -> Trajectory:
+        """The reference (the paper's ramp unless set)."""
+        return ramp_reference() if self.reference is None else self.reference
+
+    @property
+    def faults(self) -> FaultSchedule:
+        """The fault schedule."""
+        return FaultSchedule(self.fault, self.fault_time if self.fault else 0.0)
+
+    @property
+    def main_thruster(self) -> SurgeLoop | None:
+        """The main thruster's surge loop in flight, None at hover."""
+        if self.speed == 0.0:
+            return None
+        return SurgeLoop(speed=self.speed) if self.surge_loop is None else self.surge_loop
+
+    def loop_options(self) -> LoopOptions:
+        """These options as a plain :class:`LoopOptions` (drops what a subclass adds).
+
+        Returns
+        -------
+        LoopOptions
+        """
+        names = LoopOptions.__dataclass_fields__
+        return LoopOptions(**{k: getattr(self, k) for k in names})
