@@ -89,11 +89,11 @@ def fossen_plant(vehicle: Vehicle, *, coriolis: str = "zero", restoring: str = "
 
     Notes
     -----
-    ======== =========================================== ==================
-    inputs   ``tau_X .. tau_N`` (6), ``Delta_X .. _N`` (6)  N, N m
-    states   ``x y z phi theta psi``, ``u v w p q r``        m, rad, m/s, rad/s
+    ======== ============================================= ==================
+    inputs   ``tau_X .. tau_N`` (6), ``Delta_X .. _N`` (6) N, N m
+    states   ``x y z phi theta psi``, ``u v w p q r``      m, rad, m/s, rad/s
     outputs  the same names as the states (ideal sensors)
-    ======== =========================================== ==================
+    ======== ============================================= ==================
     """
     choice(coriolis, "coriolis", CORIOLIS_OPTIONS)
     choice(restoring, "restoring", RESTORING_OPTIONS)
