@@ -41,6 +41,7 @@ html_theme = "pydata_sphinx_theme"
 html_title = f"auvblocks {release}"
 html_theme_options = {"show_toc_level": 2, "navigation_with_keys": False}
 html_show_sourcelink = False
+html_copy_source = False
 
 
 # The docstrings write absolute values and norms as plain text (|s|^2, |theta|), which
