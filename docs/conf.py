@@ -8,7 +8,7 @@ import auvblocks
 
 project = "auvblocks"
 author = "the auvblocks developers"
-copyright = "2026, the auvblocks developers"  # noqa: A001 (Sphinx's name)
+copyright = "2026, the auvblocks developers"
 version = release = auvblocks.__version__
 
 extensions = [
