@@ -76,3 +76,9 @@ def escape_plain_bars(app, what, name, obj, options, lines):
 def setup(app):
     # before numpydoc (priority 500) rewrites the sections
     app.connect("autodoc-process-docstring", escape_plain_bars, priority=400)
+
+
+# The top-level names (auvblocks.Vehicle ...) are the same objects as their modules'
+# (auvblocks.model.params.Vehicle): a short type name in a signature finds both, which
+# Sphinx reports as "more than one target". Either target is right.
+suppress_warnings = ["ref.python"]

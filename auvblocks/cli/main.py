@@ -31,11 +31,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     for name, (module, help_) in COMMANDS.items():
         p = sub.add_parser(name, help=help_)
-        try:
-            mod = importlib.import_module(module)
-        except ImportError:  # a sub-command whose module is not written yet
-            p.set_defaults(_module=None)
-            continue
+        mod = importlib.import_module(module)
         mod.add_arguments(p)
         p.set_defaults(_module=mod)
     return parser
@@ -44,8 +40,6 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    if args._module is None:
-        parser.error(f"the {args.command!r} command is not available in this installation")
     try:
         return int(args._module.run(args) or 0)
     except AuvblocksError as exc:

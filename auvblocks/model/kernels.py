@@ -8,9 +8,8 @@ loop (:mod:`auvblocks.fused`) calls them directly. So the granular diagram and
 the fused system run the same arithmetic.
 
 The kernels take plain float64 arrays and scalars (no dataclasses, no strings,
-no argument checks) and never mutate their inputs. When numba is installed
-they are compiled with ``numba.njit(cache=True)``; without it they run as plain
-Python (correct, but slow). Set the environment variable ``NUMBA_DISABLE_JIT=1``
+no argument checks) and never mutate their inputs. They are compiled with
+``numba.njit(cache=True)``. Set the environment variable ``NUMBA_DISABLE_JIT=1``
 to debug them as Python.
 
 Units and symbols as in :mod:`auvblocks.gnc`; equation numbers are the paper's
@@ -19,27 +18,26 @@ Units and symbols as in :mod:`auvblocks.gnc`; equation numbers are the paper's
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
-try:  # numba is a core dependency; the fallback keeps the library importable without it
-    import numba
 
-    NUMBA = True
+def jit(func):
+    """Compile ``func`` in nopython mode, caching the machine code on disk.
 
-    def jit(func):
-        """Compile ``func`` in nopython mode, caching the machine code on disk."""
-        return numba.njit(cache=True)(func)
+    Parameters
+    ----------
+    func : callable
+        A function of arrays and scalars that numba can compile.
 
-except ImportError:  # pragma: no cover - exercised only without numba
-    NUMBA = False
-
-    def jit(func):
-        """Without numba the kernels run as plain Python."""
-        return func
+    Returns
+    -------
+    numba dispatcher
+    """
+    return numba.njit(cache=True)(func)
 
 
 __all__ = [
-    "NUMBA",
     "Smtrx",
     "Rzyx",
     "Tzyx",
