@@ -82,9 +82,10 @@ def figure(responses, path):
     for name, resp in responses.items():
         y = dict(zip(resp.output_labels, resp.outputs, strict=True))
         ax1.plot(resp.time, y["z"] - y["z_d"], label=name)
-        ax2.plot(resp.time, y["u_f"], label=name)
+        late = resp.time > 10.0  # the corner pulses of the dive saturate u_f far off scale
+        ax2.plot(resp.time[late], y["u_f"][late], label=name)
     ax1.set_ylabel("z − z_d [m]")
-    ax2.set_ylabel("u_f [N]")
+    ax2.set_ylabel("u_f [N] (t > 10 s)")
     ax2.set_xlabel("t [s]")
     ax1.axvline(50.0, color="k", lw=0.8, ls=":", label="fault onset")
     ax1.legend(fontsize=7)
