@@ -26,7 +26,7 @@ from ..blocks.allocation import FAULT_STATES, SURFACE_AUTHORITY_OPTIONS, fault_s
 from ..blocks.controllers import CONTROLLERS
 from ..blocks.plant import CORIOLIS_OPTIONS
 from ..exceptions import ParameterError
-from ..linear.analysis import (
+from ..linear import (
     LOOPS,
     LoopMargins,
     analysis_diagram,

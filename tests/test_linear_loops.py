@@ -1,6 +1,4 @@
-"""Tests of auvblocks.linear.analysis: trim, linearisation, loop transfers and margins."""
-
-# ruff: noqa: N802, N803, N806
+"""Tests of auvblocks.linear.loops: linearisation, pole tables and loop transfers."""
 
 from __future__ import annotations
 
@@ -8,12 +6,11 @@ import control as ct
 import numpy as np
 import pytest
 
+from auvblocks import linear as lin
 from auvblocks.blocks.actuators import ACTUATOR_MODELS, actuator
-from auvblocks.blocks.main_thruster import HoldReference, SurgeLoop, surge_feedforward
-from auvblocks.exceptions import ParameterError, SignalError, TrimError
-from auvblocks.linear import analysis as lin
+from auvblocks.exceptions import ParameterError, SignalError
 from auvblocks.model.params import paper_gains, paper_vehicle
-from auvblocks.sim.diagram import DIAGRAM_OUTPUTS, LOOP_SIGNALS, break_loop, closed_loop
+from auvblocks.sim.diagram import LOOP_SIGNALS, break_loop
 
 W_CHECK = np.logspace(-3, 1.5, 25)
 
@@ -22,12 +19,6 @@ W_CHECK = np.logspace(-3, 1.5, 25)
 def hover():
     d = lin.analysis_diagram()
     return d, lin.operating_point(d, "hover", 50.0)
-
-
-@pytest.fixture(scope="module")
-def flight():
-    d = lin.analysis_diagram(kind="flight", speed=1.0)
-    return d, lin.operating_point(d, "flight", 50.0, 1.0)
 
 
 # ------------------------------------------------------------------ analytic checks
@@ -98,29 +89,20 @@ def _hand_loop(channel: str):
 def test_hover_loop_matches_hand_derivation(hover, channel, gains):
     d, op = hover
     L = lin.loop_transfer(d, channel, op)
-    L_hand, (kd, kp) = _hand_loop(channel)
+    hand, (kd, kp) = _hand_loop(channel)
     np.testing.assert_allclose((kd, kp), gains, rtol=1e-12)
     got = lin.frequency_response(L, W_CHECK)[0, 0]
-    want = np.asarray(L_hand(1j * W_CHECK)).reshape(-1)
+    want = np.asarray(hand(1j * W_CHECK)).reshape(-1)
     # forward differences in ct.linearize see the quadratic damping as d_q * 1e-6
     np.testing.assert_allclose(got, want, rtol=2e-4)
     # and the classical margins agree with ct.stability_margins on the hand loop
-    gm, pm, _, wpc, wgc, _ = ct.stability_margins(L_hand)
+    gm, pm, _, wpc, wgc, _ = ct.stability_margins(hand)
     m = lin.loop_margins(L)
     assert m.stable
     np.testing.assert_allclose(m.phase_margin_deg, pm, rtol=1e-3)
     np.testing.assert_allclose(m.gain_crossover_rad_s, wgc, rtol=1e-3)
     np.testing.assert_allclose(m.gain_margin_db, 20 * np.log10(gm), rtol=1e-3)
     np.testing.assert_allclose(m.phase_crossover_rad_s, wpc, rtol=1e-3)
-    # disk margin as ct.disk_margins computes it
-    w = lin.default_omega()
-    dm, dgm, dpm = ct.disk_margins(L, w)
-    np.testing.assert_allclose(
-        [m.disk_margin, m.disk_gain_margin_db, m.disk_phase_margin_deg], [dm, dgm, dpm], rtol=1e-9
-    )
-    # delay margin: the added delay brings L(j w_gc) exactly onto -1
-    ph = np.angle(lin.frequency_response(L, [m.gain_crossover_rad_s])[0, 0, 0])
-    np.testing.assert_allclose(ph - m.gain_crossover_rad_s * m.delay_margin_s, -np.pi, atol=1e-6)
 
 
 def test_baseline_and_proposed_share_one_linearisation(hover):
@@ -132,28 +114,103 @@ def test_baseline_and_proposed_share_one_linearisation(hover):
     np.testing.assert_allclose(Ap, A, rtol=1e-9, atol=1e-9)
 
 
-# ------------------------------------------------------------------ trim
+# ------------------------------------------------------------------ linearisation and poles
 
 
-def test_hover_trim(hover):
+def test_linearize_keeps_names_and_drops_fixed_states(hover):
     d, op = hover
-    assert op.residual < 1e-9
-    assert op.depth == pytest.approx(50.0)
-    assert op.output("theta") == pytest.approx(0.0, abs=1e-12)
-    assert {"plant_x", "plant_y", "plant_psi"} <= set(op.fixed)
+    full = lin.linearize(d, op, reduce=False, name="full")
+    sys = lin.linearize(d, op)
+    assert full.name == "full" and sys.name == f"{d.name}_lin"
+    assert tuple(full.state_labels) == tuple(d.state_labels)
+    assert set(sys.state_labels) == set(d.state_labels) - set(op.fixed)
+    assert tuple(sys.input_labels) == tuple(d.input_labels)
+
+
+def test_pole_table(hover):
+    d, op = hover
     poles = lin.pole_table(lin.linearize(d, op))
-    assert all(p.value.real < 0 for p in poles)
+    assert all(p.value.real < 0 and p.value.imag >= 0 for p in poles)
+    assert [p.natural_frequency for p in poles] == sorted(p.natural_frequency for p in poles)
     # the actuator poles survive in the closed loop (their zeros cancel them elsewhere)
     assert any(abs(p.value + 20) < 1e-6 for p in poles)
-    assert "| pole |" in lin.pole_table_markdown(poles)
+    table = lin.pole_table_markdown(poles)
+    assert "| pole |" in table and len(table.splitlines()) == len(poles) + 2
 
 
-def test_flight_trim(flight):
-    d, op = flight
-    assert op.speed == pytest.approx(1.0, abs=1e-9)
-    assert op.output("X_main") == pytest.approx(surge_feedforward(paper_vehicle(), 1.0))
-    assert op.drift["plant_x"] == pytest.approx(1.0)
-    assert op.state("main_thruster_surge_int") == pytest.approx(0.0, abs=1e-6)
+def test_pole_table_of_known_poles():
+    sys = ct.ss(np.diag([0.0, -2.0]), np.zeros((2, 1)), np.zeros((1, 2)), 0)
+    sys = ct.append(sys, ct.ss(ct.tf(1, [1, 2, 5])))  # -1 +- 2j
+    poles = lin.pole_table(sys)
+    assert [p.value for p in poles] == [0.0, -2.0, complex(-1, 2)]
+    assert poles[0].damping == 1.0 and poles[0].time_constant == np.inf
+    assert poles[2].damping == pytest.approx(1 / np.sqrt(5))
+    assert poles[1].time_constant == pytest.approx(0.5)
+    assert "inf" in lin.pole_table_markdown(poles)
+
+
+@pytest.mark.parametrize(
+    "sys", [None, ct.tf(1, [1, 1]), ct.ss(-0.5, 1, 1, 0, 0.1), ct.ss(np.nan, 1, 1, 0)]
+)
+def test_pole_table_needs_a_finite_continuous_state_space(sys):
+    with pytest.raises(ParameterError, match="sys"):
+        lin.pole_table(sys)
+
+
+@pytest.mark.parametrize("poles", [None, "poles", [1.0]])
+def test_pole_table_markdown_needs_poles(poles):
+    with pytest.raises(ParameterError, match="poles"):
+        lin.pole_table_markdown(poles)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"op": None}, "op"),
+        ({"diagram": None}, "diagram"),
+        ({"reduce": "yes"}, "reduce"),
+        ({"name": 3}, "name"),
+    ],
+)
+def test_linearize_names_a_bad_argument(hover, kwargs, match):
+    d, op = hover
+    args = {"diagram": d, "op": op, **kwargs}
+    with pytest.raises(ParameterError, match=match):
+        lin.linearize(args.pop("diagram"), args.pop("op"), **args)
+
+
+def test_op_of_another_diagram_is_refused(hover):
+    _, op = hover
+    d1 = lin.analysis_diagram(fault=1)
+    with pytest.raises(ParameterError, match="op was not found on this diagram"):
+        lin.linearize(d1, op)
+    with pytest.raises(ParameterError, match="op was not found on this diagram"):
+        lin.loop_transfers(d1, op)
+
+
+# ------------------------------------------------------------------ loops
+
+
+@pytest.mark.parametrize("fault, removed", [(1, "u_a"), (2, "u_y")])
+def test_fault_state_removes_actuator(fault, removed):
+    d = lin.analysis_diagram(fault=fault)
+    op = lin.operating_point(d)
+    sys = lin.linearize(d, op)
+    which = removed[-1]
+    assert not any(s.startswith(f"act_{which}_") for s in sys.state_labels)
+    assert removed not in lin.available_loops(fault)
+    with pytest.raises(SignalError, match="removed"):
+        lin.loop_transfer(d, removed, op)
+    with pytest.raises(SignalError, match="removed"):
+        lin.loop_transfers(d, op, [removed])
+
+
+def test_surface_authority_vanishes_at_hover():
+    d = lin.analysis_diagram(surface_authority="speed_squared")
+    op = lin.operating_point(d)
+    L = lin.loop_transfer(d, "u_y", op)
+    # finite differences leave ~1e-9; the faultless surface loop at hover is ~1 here
+    assert np.max(np.abs(lin.frequency_response(L, W_CHECK))) < 1e-6
 
 
 def test_flight_with_speed_squared_surface_trims_and_keeps_signal_names():
@@ -166,38 +223,6 @@ def test_flight_with_speed_squared_surface_trims_and_keeps_signal_names():
     # four times the surface's authority at 2 m/s: the pitch loop's crossover moves up
     m = lin.loop_margins(lin.loop_transfers(d, op, ["tauc_M"])["tauc_M"])
     assert m.gain_crossover_rad_s > 2.0
-
-
-def test_coriolis_flight_has_no_level_trim():
-    """C(nu) from Table 2's M puts roll and yaw moments on the hull in flight; nothing in
-    the paper's diagram holds roll (Kp_K = 0, g = 0), so level flight does not exist."""
-    d = lin.analysis_diagram(kind="flight", speed=1.0, coriolis="m2c")
-    with pytest.raises(TrimError, match="plant_phi"):
-        lin.operating_point(d, "flight", 50.0, 1.0)
-
-
-def test_surface_authority_vanishes_at_hover():
-    d = lin.analysis_diagram(surface_authority="speed_squared")
-    op = lin.operating_point(d)
-    L = lin.loop_transfer(d, "u_y", op)
-    # finite differences leave ~1e-9; the faultless surface loop at hover is ~1 here
-    assert np.max(np.abs(lin.frequency_response(L, W_CHECK))) < 1e-6
-
-
-@pytest.mark.parametrize("fault, removed", [(1, "u_a"), (2, "u_y")])
-def test_fault_state_removes_actuator(fault, removed):
-    d = lin.analysis_diagram(fault=fault)
-    op = lin.operating_point(d)
-    assert op.fault == fault
-    sys = lin.linearize(d, op)
-    which = removed[-1]
-    assert not any(s.startswith(f"act_{which}_") for s in sys.state_labels)
-    assert removed not in lin.available_loops(fault)
-    with pytest.raises(SignalError, match="removed"):
-        lin.loop_transfer(d, removed, op)
-
-
-# ------------------------------------------------------------------ linear vs nonlinear
 
 
 @pytest.mark.parametrize(
@@ -231,9 +256,6 @@ def test_linear_matches_nonlinear_for_small_step(kind, speed, channel):
         assert np.max(np.abs(y_nl - y_lin)) / peak < 0.01, sig
 
 
-# ------------------------------------------------------------------ loops
-
-
 def test_break_loop_keeps_states_and_adds_input(hover):
     d, _ = hover
     cut = break_loop(d, "u_f")
@@ -241,38 +263,14 @@ def test_break_loop_keeps_states_and_adds_input(hover):
     assert cut.input_labels[-1] == "u_f_in"
 
 
-def test_default_diagram_unchanged():
-    d = closed_loop()
-    assert tuple(d.output_labels) == DIAGRAM_OUTPUTS
-    assert "X_main" not in d.output_labels
-    assert [b.name for b in d.syslist] == [
-        "reference",
-        "controller",
-        "allocation",
-        "act_f",
-        "act_a",
-        "act_y",
-        "actuator_map",
-        "plant",
-        "faults",
-        "detector",
-    ]
-
-
-def test_mimo_loop(hover):
+def test_mimo_loop_names(hover):
     d, op = hover
     L = lin.loop_transfer(d, ["tauc_Z", "tauc_M"], op)
     assert (L.ninputs, L.noutputs) == (2, 2)
-    m = lin.loop_margins(L)
-    assert m.stable and m.peak_sensitivity > 1
-    try:
-        import slycot  # noqa: F401
-    except ImportError:
-        assert m.disk_margin is None and "slycot" in m.note
-    else:  # pragma: no cover - only with the mimo extra
-        a = m.disk_margin  # measured 0.642, the heave loop's own disk margin
-        assert 0 < a < 2
-        assert m.disk_gain_margin_db == pytest.approx(20 * np.log10((2 + a) / (2 - a)))
+    assert tuple(L.input_labels) == ("tauc_Z_in", "tauc_M_in")
+    assert tuple(L.output_labels) == lin.MIMO_LOOP
+    same = lin.loop_transfer(d, "tauc_Z,tauc_M", op)
+    np.testing.assert_array_equal(np.asarray(same.A), np.asarray(L.A))
 
 
 def test_loop_transfer_from_options():
@@ -280,76 +278,11 @@ def test_loop_transfer_from_options():
     assert L.issiso()
 
 
-def test_describing_function_of_saturation():
-    n = lin.saturation_describing_function(50.0, [10.0, 50.0, 100.0, 1e4])
-    assert n[0] == pytest.approx(1.0) and n[1] == pytest.approx(1.0)
-    assert 0 < n[3] < n[2] < 1
-
-
-# ------------------------------------------------------------------ bad input
-
-
-def test_unknown_loop_lists_valid_ones(hover):
+def test_loop_transfer_finds_its_own_operating_point(hover):
     d, op = hover
-    with pytest.raises(SignalError) as exc:
-        lin.loop_transfer(d, "tau_Z", op)
-    for name in LOOP_SIGNALS:
-        assert name in str(exc.value)
-
-
-def test_untrimmable_speed():
-    d = lin.analysis_diagram(kind="flight", speed=3.0)
-    with pytest.raises(TrimError, match=r"X_main|thrust"):
-        lin.operating_point(d, "flight", 50.0, 3.0)
-
-
-@pytest.mark.parametrize(
-    "call",
-    [
-        lambda: lin.analysis_diagram(depth=-5.0),
-        lambda: lin.operating_point(lin.analysis_diagram(), depth=-5.0),
-    ],
-)
-def test_negative_depth(call):
-    with pytest.raises(ParameterError, match="depth"):
-        call()
-
-
-def test_fault_state_without_allocation():
-    with pytest.raises(ParameterError, match=r"delta .*got 3"):
-        lin.analysis_diagram(fault=3)
-    with pytest.raises(ParameterError, match="delta"):
-        lin.loop_transfer({"kind": "hover"}, "tauc_Z", fault=1.5)
-
-
-def test_trim_needs_constant_reference_and_main_thruster():
-    with pytest.raises(TrimError, match="reference"):
-        lin.operating_point(closed_loop(), "hover", 50.0)
-    with pytest.raises(TrimError, match="main thruster"):
-        lin.operating_point(lin.analysis_diagram(), "flight", 50.0, 1.0)
-    d = closed_loop(reference=HoldReference(20.0), main_thruster=SurgeLoop(0.5))
-    with pytest.raises(TrimError, match="not the requested speed"):
-        lin.operating_point(d, "flight", 20.0, 1.0)
-
-
-@pytest.mark.parametrize(
-    "kwargs",
-    [
-        {"kind": "flight"},
-        {"kind": "flight", "speed": -1.0},
-        {"kind": "hover", "speed": 1.0},
-        {"kind": "cruise"},
-    ],
-)
-def test_bad_kind_or_speed(kwargs):
-    with pytest.raises(ParameterError):
-        lin.analysis_diagram(**kwargs)
-
-
-def test_fault_mismatch_with_diagram(hover):
-    d, op = hover
-    with pytest.raises(ParameterError, match="fault state 0"):
-        lin.loop_transfer(d, "tauc_Z", op, fault=1)
+    a = lin.frequency_response(lin.loop_transfer(d, "tauc_M"), W_CHECK)
+    b = lin.frequency_response(lin.loop_transfer(d, "tauc_M", op), W_CHECK)
+    np.testing.assert_allclose(a, b, rtol=1e-12)
 
 
 @pytest.mark.parametrize(
@@ -363,15 +296,80 @@ def test_fault_mismatch_with_diagram(hover):
 def test_loop_transfers_equal_one_cut_at_a_time(kwargs):
     d = lin.analysis_diagram(**kwargs)
     op = lin.operating_point(d, kwargs.get("kind", "hover"), 50.0, kwargs.get("speed"))
-    for name, L in lin.loop_transfers(d, op).items():
+    loops = lin.loop_transfers(d, op)
+    assert tuple(loops) == lin.available_loops(kwargs["fault"] if "fault" in kwargs else 0)
+    for name, L in loops.items():
         one = lin.loop_transfer(d, name, op)
         a, b = lin.frequency_response(L, W_CHECK), lin.frequency_response(one, W_CHECK)
         assert np.max(np.abs(a - b)) <= 1e-7 * np.max(np.abs(b)), name
 
 
-def test_frequency_response_matches_python_control(hover):
+def test_loop_transfers_takes_one_name_or_none(hover):
     d, op = hover
-    L = lin.loop_transfer(d, "tauc_M", op)
-    np.testing.assert_allclose(
-        lin.frequency_response(L, W_CHECK)[0, 0], np.asarray(L(1j * W_CHECK)).reshape(-1), rtol=1e-9
-    )
+    assert list(lin.loop_transfers(d, op, "tauc_Z")) == ["tauc_Z"]
+    assert lin.loop_transfers(d, op, []) == {}
+
+
+# ------------------------------------------------------------------ bad input
+
+
+def test_unknown_loop_lists_valid_ones(hover):
+    d, op = hover
+    with pytest.raises(SignalError) as exc:
+        lin.loop_transfer(d, "tau_Z", op)
+    for name in LOOP_SIGNALS:
+        assert name in str(exc.value)
+
+
+@pytest.mark.parametrize("at", [3, None, 1.5, [1, 2]])
+def test_loop_name_of_wrong_type(hover, at):
+    d, op = hover
+    with pytest.raises(ParameterError, match="at"):
+        lin.loop_transfer(d, at, op)
+
+
+@pytest.mark.parametrize("loops", [3, [3], {"tauc_Z"}])
+def test_loops_of_wrong_type(hover, loops):
+    d, op = hover
+    with pytest.raises(ParameterError, match="loops"):
+        lin.loop_transfers(d, op, loops)
+
+
+def test_fault_mismatch_with_diagram(hover):
+    d, op = hover
+    with pytest.raises(ParameterError, match="fault state 0"):
+        lin.loop_transfer(d, "tauc_Z", op, fault=1)
+
+
+@pytest.mark.parametrize("fault", [True, "1", 1.5, 3])
+def test_loop_transfer_fault_is_checked(hover, fault):
+    d, op = hover
+    with pytest.raises(ParameterError, match="fault"):
+        lin.loop_transfer(d, "tauc_Z", op, fault=fault)
+    with pytest.raises(ParameterError, match="fault"):
+        lin.loop_transfer({"kind": "hover"}, "tauc_Z", fault=fault)
+    with pytest.raises(ParameterError, match="fault"):
+        lin.available_loops(fault)
+
+
+@pytest.mark.parametrize(
+    "diagram_or_options, match",
+    [
+        ({"bogus": 1}, "bogus"),
+        ({"kind": "cruise"}, "kind"),
+        (None, "diagram_or_options"),
+        ("hover", "diagram_or_options"),
+    ],
+)
+def test_loop_transfer_options_are_checked(diagram_or_options, match):
+    with pytest.raises(ParameterError, match=match):
+        lin.loop_transfer(diagram_or_options, "tauc_Z")
+
+
+@pytest.mark.parametrize(
+    "kwargs, match", [({"op": 3}, "op"), ({"reduce": None}, "reduce"), ({"reduce": 1}, "reduce")]
+)
+def test_loop_transfer_names_a_bad_argument(hover, kwargs, match):
+    d, op = hover
+    with pytest.raises(ParameterError, match=match):
+        lin.loop_transfer(d, "tauc_Z", **{"op": op, **kwargs})

@@ -1,0 +1,107 @@
+"""Argument checks of the linear-analysis layer (private).
+
+Thin wrappers over :mod:`auvblocks._checks` that also refuse what those let
+through here: numpy bools and arrays where a number is meant, non-strings where
+an option name is meant, bools and strings where a fault state is meant.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import control as ct
+import numpy as np
+
+from .._checks import choice, real
+from ..blocks.allocation import fault_state
+from ..exceptions import ParameterError
+
+
+def _scalar(value) -> bool:
+    try:
+        return np.ndim(value) == 0
+    except (TypeError, ValueError):  # ragged nesting
+        return False
+
+
+def number(value, name: str, **bounds) -> float:
+    """A finite real scalar (not a bool, str or array), with the bounds of :func:`real`."""
+    if isinstance(value, np.bool_) or not _scalar(value):
+        raise ParameterError(f"{name} must be a real number, got {shown(value)}")
+    return real(value, name, **bounds)
+
+
+def option(value, name: str, options: Sequence[str]) -> str:
+    """One of ``options`` (strings); anything that is not a str is refused by name."""
+    if not isinstance(value, str):
+        listed = ", ".join(repr(o) for o in options)
+        raise ParameterError(f"{name} must be one of {listed}, got {shown(value)}")
+    return choice(value, name, options)
+
+
+def fault(value, name: str = "fault") -> int:
+    """A fault state delta 0, 1 or 2 given as a number; a bool or a str is not one."""
+    if isinstance(value, (bool, np.bool_, str, bytes)) or not _scalar(value):
+        raise ParameterError(
+            f"{name} must be a fault state 0 (faultless), 1 (aft failed) or 2 (surface "
+            f"failed), got {shown(value)}"
+        )
+    try:
+        return fault_state(value)
+    except ParameterError as exc:
+        raise ParameterError(f"{name} = {value!r}: {exc}") from exc
+
+
+def flag(value, name: str) -> bool:
+    """A bool (Python or numpy)."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ParameterError(f"{name} must be True or False, got {shown(value)}")
+    return bool(value)
+
+
+def shown(value, width: int = 80) -> str:
+    """A one-line repr of ``value``, cut at ``width`` characters."""
+    text = " ".join(repr(value).split())
+    return text if len(text) <= width else text[: width - 3] + "..."
+
+
+def real_array(value, name: str, what: str) -> np.ndarray:
+    """``value`` as a float array of finite values (any shape); no bools, strings or complex."""
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError) as exc:  # ragged nesting
+        raise ParameterError(f"{name} must be {what}, got {shown(value)}") from exc
+    if arr.dtype.kind not in "iuf":
+        raise ParameterError(f"{name} must be {what}, got {shown(value)}")
+    arr = arr.astype(float)
+    if not np.all(np.isfinite(arr)):
+        bad = np.count_nonzero(~np.isfinite(arr))
+        raise ParameterError(f"{name} must be finite, got {bad} non-finite value(s)")
+    return arr
+
+
+def instance(value, name: str, cls: type | tuple[type, ...], what: str, *, optional=False):
+    """``value`` if it is an instance of ``cls`` (or None when ``optional``)."""
+    if (optional and value is None) or isinstance(value, cls):
+        return value
+    raise ParameterError(f"{name} must be {what}, got {type(value).__name__}: {shown(value)}")
+
+
+def system(value, name: str = "diagram") -> ct.NonlinearIOSystem:
+    """A python-control nonlinear system (a closed-loop diagram)."""
+    return instance(
+        value,
+        name,
+        ct.NonlinearIOSystem,
+        "a python-control system (ct.NonlinearIOSystem, e.g. from analysis_diagram)",
+    )
+
+
+def state_space(value, name: str) -> ct.StateSpace:
+    """A continuous-time ct.StateSpace with finite matrices."""
+    instance(value, name, ct.StateSpace, "a ct.StateSpace (convert with ct.ss)")
+    if value.isdtime(strict=True):
+        raise ParameterError(f"{name} must be a continuous-time system, got dt = {value.dt}")
+    if not all(np.all(np.isfinite(np.asarray(m))) for m in (value.A, value.B, value.C, value.D)):
+        raise ParameterError(f"{name} has non-finite entries in its A, B, C or D matrix")
+    return value
