@@ -28,6 +28,8 @@ from auvblocks.exceptions import ParameterError
 from auvblocks.model.params import paper_vehicle
 
 V = paper_vehicle()
+#: the fault inputs of a healthy actuator: health, stuck, stuck value, bias, lag scale
+NO_FAULT = [1.0, 0.0, 0.0, 0.0, 1.0]
 # which -> (limit, analytic poles of 1/(1 + a1 s + a2 s^2), names)
 KINDS = {
     # 1 + 0.3 s + 0.0125 s^2 = 0.0125 (s + 4)(s + 20)
@@ -43,7 +45,7 @@ IDS = [f"{w}-{m}" for w, m in CASES]
 @pytest.mark.parametrize("which, model", CASES, ids=IDS)
 def test_linearisation_has_the_analytic_poles(which, model):
     sys = actuator(which, V, model=model)
-    lin = ct.linearize(sys, [0.0, 0.0], [0.0, 1.0])  # at rest, healthy
+    lin = ct.linearize(sys, [0.0, 0.0], [0.0, *NO_FAULT])  # at rest, healthy
     # ct.linearize differences a linear right-hand side: exact up to round-off ~ 1e-9.
     np.testing.assert_allclose(np.sort(lin.poles().real), KINDS[which][1], rtol=1e-6)
     np.testing.assert_allclose(lin.poles().imag, 0.0, atol=1e-9)
@@ -51,7 +53,9 @@ def test_linearisation_has_the_analytic_poles(which, model):
 
 @pytest.mark.parametrize("which, model", CASES, ids=IDS)
 def test_linearisation_has_unit_dc_gain_from_the_command(which, model):
-    lin = ct.linearize(sys := actuator(which, V, model=model), [0.0, 0.0], [0.0, 1.0])
+    lin = ct.linearize(
+        sys := actuator(which, V, model=model), [0.0, 0.0], [0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+    )
     assert sys.input_labels[0].startswith("u_")
     # output 0 (F) from input 0 (command): 1/(1 + a1 s + a2 s^2) has DC gain 1
     assert ct.dcgain(lin)[0, 0] == pytest.approx(1.0, rel=1e-6)
@@ -61,7 +65,8 @@ def test_linearisation_has_unit_dc_gain_from_the_command(which, model):
 def test_signal_names(which):
     cmd, health, out, rate = KINDS[which][2]
     sys = actuator(which, V)
-    assert list(sys.input_labels) == [cmd, health]
+    assert list(sys.input_labels)[:2] == [cmd, health]
+    assert len(sys.input_labels) == 6  # the command and five fault signals
     assert list(sys.output_labels) == [out, rate]
     assert list(sys.state_labels) == ["xi", "xi_dot"]
 
@@ -79,7 +84,7 @@ def _simulate(sys, levels, hold=0.4, health=1.0):
         u += [lev, lev]
     t = np.array(t)
     t_eval = np.linspace(0.0, t[-1], 400 * len(levels) + 1)
-    U = np.vstack([u, np.full(t.size, health)])
+    U = np.vstack([u, np.full(t.size, health), np.zeros((3, t.size)), np.ones(t.size)])
     resp = ct.input_output_response(
         sys,
         t,
@@ -142,13 +147,17 @@ def test_filter_then_saturate_filter_state_exceeds_the_limit(which):
 def test_filter_then_saturate_output_and_rate(xi, xi_dot, expected):
     assert actuator_output(xi, xi_dot, 1.0, 50.0, "filter_then_saturate") == expected
     sys = actuator("f", V, model="filter_then_saturate")
-    np.testing.assert_array_equal(sys.output(0.0, [xi, xi_dot], [0.0, 1.0]), expected)
+    np.testing.assert_array_equal(
+        sys.output(0.0, [xi, xi_dot], [0.0, 1.0, 0.0, 0.0, 0.0, 1.0]), expected
+    )
 
 
 @pytest.mark.parametrize("xi, xi_dot", [(10.0, 3.0), (49.0, -1.0), (-20.0, 0.5)])
 def test_saturate_then_filter_output_is_the_filter_state(xi, xi_dot):
     sys = actuator("a", V, model="saturate_then_filter")
-    np.testing.assert_array_equal(sys.output(0.0, [xi, xi_dot], [0.0, 1.0]), [xi, xi_dot])
+    np.testing.assert_array_equal(
+        sys.output(0.0, [xi, xi_dot], [0.0, 1.0, 0.0, 0.0, 0.0, 1.0]), [xi, xi_dot]
+    )
 
 
 @pytest.mark.parametrize(
@@ -181,11 +190,11 @@ def test_saturate_is_symmetric():
 def test_failed_actuator_gives_zero_output_and_frozen_filter(which, model):
     sys = actuator(which, V, model=model)
     x = [20.0, -5.0]
-    np.testing.assert_array_equal(sys.output(0.0, x, [40.0, 0.0]), [0.0, 0.0])
-    np.testing.assert_array_equal(sys.dynamics(0.0, x, [40.0, 0.0]), [0.0, 0.0])
+    np.testing.assert_array_equal(sys.output(0.0, x, [40.0, 0.0, 0.0, 0.0, 0.0, 1.0]), [0.0, 0.0])
+    np.testing.assert_array_equal(sys.dynamics(0.0, x, [40.0, 0.0, 0.0, 0.0, 0.0, 1.0]), [0.0, 0.0])
     # healthy control case: same state and command give non-zero output and motion
-    assert sys.output(0.0, x, [40.0, 1.0])[0] != 0.0
-    assert np.any(sys.dynamics(0.0, x, [40.0, 1.0]) != 0.0)
+    assert sys.output(0.0, x, [40.0, 1.0, 0.0, 0.0, 0.0, 1.0])[0] != 0.0
+    assert np.any(sys.dynamics(0.0, x, [40.0, 1.0, 0.0, 0.0, 0.0, 1.0]) != 0.0)
 
 
 @pytest.mark.parametrize("which", KINDS)

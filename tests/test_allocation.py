@@ -143,7 +143,7 @@ def test_actuator_forces_is_eq_13():
 
 # ------------------------------------------------------------------ bad delta ------
 BAD_DELTAS = [
-    3,
+    4,
     -1,
     0.5,
     1.2,
@@ -165,16 +165,16 @@ def test_bad_delta_raises(delta):
 @pytest.mark.parametrize("delta, k", [(0, 0), (1.0, 1), (2, 2), (np.float64(2.0), 2)])
 def test_good_delta_accepted(delta, k):
     assert fault_state(delta) == k
-    assert set(FAULT_STATES) == {0, 1, 2}
+    assert set(FAULT_STATES) == {0, 1, 2, 3}
 
 
 @pytest.mark.parametrize("factory", [fault_tolerant_allocation, pseudo_inverse_allocation])
 def test_allocation_block_gives_nan_for_an_unknown_delta(factory):
-    """No allocation exists for delta = 3: the commands are NaN, never a silent clip
+    """No allocation exists for delta = 4: the commands are NaN, never a silent clip
     (the simulation's finiteness check then names the time and signal)."""
     sys = factory(V)
-    assert np.all(np.isnan(sys.output(0.0, [], [10.0, 5.0, 3.0])))
-    assert np.all(np.isfinite(sys.output(0.0, [], [10.0, 5.0, 2.0])))
+    assert np.all(np.isnan(sys.output(0.0, [], [10.0, 5.0, 4.0])))
+    assert np.all(np.isfinite(sys.output(0.0, [], [10.0, 5.0, 3.0])))
 
 
 # ------------------------------------------------------------------ blocks ---------

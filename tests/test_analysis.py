@@ -30,7 +30,11 @@ def _run(args, tmp_path):
 
 @pytest.mark.slow
 def test_proposed_pitch_quick(tmp_path):
-    out = _run(["analysis/proposed_pitch.py", "--quick", "--out", str(tmp_path)], tmp_path)
+    # the budget covers a cold start: the child process may compile the kernels first
+    out = _run(
+        ["analysis/proposed_pitch.py", "--quick", "--budget", "900", "--out", str(tmp_path)],
+        tmp_path,
+    )
     table = json.loads((tmp_path / "sensitivity.json").read_text())
     assert "default (LSODA rtol 1e-8)" in table and "aft" in table["default (LSODA rtol 1e-8)"]
     assert (tmp_path / "barrier_leak_aft.png").stat().st_size > 10_000

@@ -15,7 +15,7 @@ import control as ct
 import pytest
 
 from auvblocks.blocks import actuators, allocation, controllers, faults, plant, reference
-from auvblocks.blocks.faults import FaultSchedule
+from auvblocks.blocks.faults import FaultSchedule, Loss
 from auvblocks.model import signals as sig
 from auvblocks.model.params import paper_gains, paper_vehicle
 from auvblocks.sim import diagram
@@ -42,7 +42,7 @@ FACTORIES = [
     (controllers.saturation_aware_pid, lambda: controllers.saturation_aware_pid(V, G)),
     (reference.reference_block, lambda: reference.reference_block(reference.ramp_reference())),
     (reference.reference_block, lambda: reference.reference_block(reference.smooth_reference())),
-    (faults.fault_schedule, lambda: faults.fault_schedule(FaultSchedule("aft", 50.0))),
+    (faults.fault_schedule, lambda: faults.fault_schedule(FaultSchedule((Loss("aft", at=50.0),)))),
     (faults.fault_detector, lambda: faults.fault_detector()),
 ]
 #: factories that return a list of blocks

@@ -15,7 +15,7 @@ import pytest
 from auvblocks.blocks.actuators import ACTUATOR_MODELS
 from auvblocks.blocks.allocation import actuator_forces, allocation_matrix, pseudo_inverse_matrix
 from auvblocks.blocks.controllers import pid_law, saturation_aware_law
-from auvblocks.blocks.faults import FaultSchedule
+from auvblocks.blocks.faults import FaultSchedule, Loss
 from auvblocks.blocks.reference import ramp_reference, smooth_reference
 from auvblocks.exceptions import ParameterError, SignalError
 from auvblocks.model.params import paper_gains, paper_vehicle
@@ -107,7 +107,7 @@ def test_signals_are_consistent_across_the_blocks(controller, allocation, fault,
     y = sys.output(t, x, np.zeros(6))
     get = lambda *names: np.array([y[so[n]] for n in names])  # noqa: E731
 
-    health = FaultSchedule(fault, 10.0).health(t)
+    health = FaultSchedule((Loss(fault, at=10.0),) if fault else ()).health(t)
     delta = {(1, 1, 1): 0, (1, 0, 1): 1, (1, 1, 0): 2}[tuple(health.astype(int))]
     np.testing.assert_array_equal(get("health_f", "health_a", "health_y"), health)
     assert get("delta")[0] == delta

@@ -94,7 +94,11 @@ def test_every_study_is_included():
     for stub in (DOCS / "studies").glob("*.md"):
         for target in re.findall(r"```\{include\}\s+(\S+)", stub.read_text(encoding="utf-8")):
             included.add((stub.parent / target).resolve())
-    studies = set((ROOT / "analysis").glob("*.md")) | set((ROOT / "analysis").glob("*/*.md"))
+    studies = set((ROOT / "analysis").glob("*.md")) | {
+        p
+        for p in (ROOT / "analysis").glob("*/*.md")
+        if p.parent.name != "out"  # run output
+    }
     missing = sorted(str(p.relative_to(ROOT)) for p in studies if p.resolve() not in included)
     assert not missing, f"studies not included under docs/studies/: {missing}"
 

@@ -4,8 +4,8 @@ model <- blocks <- sim <- linear <- report <- campaign <- cli: a module may impo
 from its own layer and the layers before it, never from a later one. The
 top-level modules (``auvblocks/__init__.py``, ``exceptions``, ``_checks``) are
 outside the layers: ``exceptions`` and ``_checks`` import nothing of the package
-and may be used by every layer; ``__init__`` is the public face and may import
-any layer.
+and may be used by every layer; ``__init__`` and the facades ``faults`` and
+``allocation`` (public module names that re-export a library) may import any layer.
 """
 
 from __future__ import annotations
@@ -18,6 +18,8 @@ import pytest
 PACKAGE = Path(__file__).resolve().parents[1] / "auvblocks"
 LAYERS = ("model", "blocks", "sim", "linear", "report", "campaign", "cli")
 BASE = {"exceptions", "_checks"}
+#: public modules at the top that only re-export a library's names from its layer
+FACADES = {"faults", "allocation"}
 
 
 def _imported_layers(path: Path) -> set[str]:
@@ -54,7 +56,7 @@ def test_imports_go_down_the_layers(path):
 
 def test_every_module_is_in_a_layer():
     top = {p.stem for p in PACKAGE.glob("*.py")}
-    assert top <= {"__init__", *BASE}, f"modules outside the layers: {sorted(top - BASE)}"
+    assert top <= {"__init__", *BASE, *FACADES}, f"modules outside the layers: {sorted(top - BASE)}"
     dirs = {p.name for p in PACKAGE.iterdir() if p.is_dir() and p.name != "__pycache__"}
     assert dirs <= set(LAYERS), f"unknown subpackages: {sorted(dirs - set(LAYERS))}"
 

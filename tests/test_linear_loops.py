@@ -30,7 +30,7 @@ def hover():
 )
 def test_actuator_blocks_linearise_to_their_poles(which, poles, model):
     blk = actuator(which, paper_vehicle(), model=model)
-    sys = ct.linearize(blk, [0.0, 0.0], [0.0, 1.0])
+    sys = ct.linearize(blk, [0.0, 0.0], [0.0, 1.0, 0.0, 0.0, 0.0, 1.0])  # healthy
     np.testing.assert_allclose(np.sort(np.linalg.eigvals(sys.A).real), poles, rtol=1e-9)
     # DC gain of the command -> force channel is 1
     np.testing.assert_allclose(ct.dcgain(sys[0, 0]), 1.0, rtol=1e-9)
@@ -341,7 +341,7 @@ def test_fault_mismatch_with_diagram(hover):
         lin.loop_transfer(d, "tauc_Z", op, fault=1)
 
 
-@pytest.mark.parametrize("fault", [True, "1", 1.5, 3])
+@pytest.mark.parametrize("fault", [True, "1", 1.5, 4])
 def test_loop_transfer_fault_is_checked(hover, fault):
     d, op = hover
     with pytest.raises(ParameterError, match="fault"):

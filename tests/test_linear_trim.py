@@ -102,8 +102,8 @@ def test_negative_depth(call):
 
 
 def test_fault_state_without_allocation():
-    with pytest.raises(ParameterError, match=r"fault = 3: delta .*got 3"):
-        lin.analysis_diagram(fault=3)
+    with pytest.raises(ParameterError, match=r"fault = 4: delta .*got 4"):
+        lin.analysis_diagram(fault=4)
     with pytest.raises(ParameterError, match="fault"):
         lin.analysis_diagram(fault=1.5)
 

@@ -8,8 +8,22 @@ Two readings of the paper are offered, chosen by ``model``:
     a2 xi_ddot + a1 xi_dot + xi = u; F = sat(xi); F_dot = xi_dot while
     |xi| < limit, else 0.
 
-A failed actuator (``health`` input 0) produces F = F_dot = 0 and its filter is
-frozen.
+Faults enter through five inputs per actuator, made by the ``faults`` block
+(:mod:`auvblocks.blocks.faults`): ``health`` k (effectiveness), ``stuck``,
+``stuck_value``, ``bias`` b and ``lag_scale`` c. With F0 the output of the
+reading above,
+
+* k = 0 (a total loss): the filter is frozen and F = F_dot = 0;
+* stuck = 1: the filter is frozen, F0 is its output when it froze and F_dot = 0;
+  stuck = 2: the filter is frozen and F0 = ``stuck_value``, F_dot = 0;
+* the lag's time constants are scaled by c (a1 -> c a1, a2 -> c^2 a2);
+* delivered output F = k F0 + b, sensed rate k F_dot.
+
+The bias is added after the clip: it models an offset in the delivered force
+(a calibration offset or a fouled propeller) that the limit of the drive, which
+acts on the filter's output, does not see; so a biased actuator can deliver up
+to limit + |b|. With k = 1, no stuck, b = 0 and c = 1 the outputs are bitwise
+those of the fault-free model.
 """
 
 from __future__ import annotations
@@ -20,7 +34,7 @@ import numpy as np
 from .._checks import choice
 from ..model import kernels as _k
 from ..model.params import Vehicle
-from ..model.signals import ACTUATOR_BY_KEY, ACTUATOR_TABLE
+from ..model.signals import ACTUATOR_BY_KEY, ACTUATOR_TABLE, fault_signals
 from ._kernel import BlockKernel, Kind, kernel_system
 
 __all__ = [
@@ -95,7 +109,8 @@ def actuator(
 
     Notes
     -----
-    For ``which="f"``: inputs ``u_f`` [N], ``health_f`` [-]; states ``xi``,
+    For ``which="f"``: inputs ``u_f`` [N] and the fault signals ``health_f``,
+    ``stuck_f``, ``stuck_value_f``, ``bias_f``, ``lag_scale_f``; states ``xi``,
     ``xi_dot``; outputs ``F_f`` [N], ``F_f_dot`` [N/s]. Likewise ``a`` and
     ``y`` (``M_y`` [N m]). Poles: -4, -20 rad/s (thrusters), -2, -10 (surface).
     """
@@ -107,11 +122,15 @@ def actuator(
     limit = vehicle.F_lim if thruster_kind else vehicle.M_lim
     params = [limit, a1, a2, float(model == "filter_then_saturate")]
     kernel = BlockKernel(
-        Kind.ACTUATOR, params, actuator_block_output, actuator_block_update, feedthrough=(1,)
+        Kind.ACTUATOR,
+        params,
+        actuator_block_output,
+        actuator_block_update,
+        feedthrough=(1, 2, 3, 4),
     )
     return kernel_system(
         kernel,
-        inputs=[act.command, act.health],
+        inputs=[act.command, *fault_signals(act)],
         outputs=[act.output, act.rate],
         states=["xi", "xi_dot"],
         name=name or act.block,
@@ -120,14 +139,31 @@ def actuator(
 
 @_k.jit
 def actuator_block_output(t, x, u, p, w, y):
-    """(F, F_dot) from the filter state; p = [limit, a1, a2, filter_first]."""
-    y[0], y[1] = _k.actuator_output(x[0], x[1], u[1], p[0], p[3] > 0.5)
+    """(F, F_dot) from the filter state and the fault inputs; p = [limit, a1, a2,
+    filter_first]; u = [command, health, stuck, stuck_value, bias, lag_scale]."""
+    k, stuck = u[1], u[2]
+    if k == 0.0:
+        y[0], y[1] = 0.0, 0.0
+        return
+    if stuck == 2.0:
+        F, F_dot = u[3], 0.0
+    else:
+        F, F_dot = _k.actuator_output(x[0], x[1], 1.0, p[0], p[3] > 0.5)
+        if stuck == 1.0:
+            F_dot = 0.0
+    y[0] = k * F + u[4]
+    y[1] = k * F_dot
 
 
 @_k.jit
 def actuator_block_update(t, x, u, p, w, dx):
-    """(xi_dot, xi_ddot) of the lag; p = [limit, a1, a2, filter_first]."""
-    dx[0], dx[1] = _k.actuator_rhs(x[0], x[1], u[0], u[1], p[1], p[2], p[0], p[3] > 0.5)
+    """(xi_dot, xi_ddot) of the lag, frozen when failed or stuck; p = [limit, a1, a2,
+    filter_first]."""
+    if u[1] == 0.0 or u[2] != 0.0:
+        dx[0], dx[1] = 0.0, 0.0
+        return
+    c = u[5]
+    dx[0], dx[1] = _k.actuator_rhs(x[0], x[1], u[0], 1.0, c * p[1], c * c * p[2], p[0], p[3] > 0.5)
 
 
 def removed_actuator(which: str, *, name: str | None = None) -> ct.NonlinearIOSystem:
@@ -155,7 +191,7 @@ def removed_actuator(which: str, *, name: str | None = None) -> ct.NonlinearIOSy
     kernel = BlockKernel(Kind.REMOVED_ACTUATOR, [], removed_actuator_output, feedthrough=False)
     return kernel_system(
         kernel,
-        inputs=[act.command, act.health],
+        inputs=[act.command, *fault_signals(act)],
         outputs=[act.output, act.rate],
         name=name or act.block,
     )

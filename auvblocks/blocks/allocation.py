@@ -59,16 +59,29 @@ def configuration_matrix(L_f: float, L_a: float) -> NDArray[np.float64]:
 
 
 def fault_state(delta) -> int:
-    """Validate a fault state: 0 (none), 1 (aft failed) or 2 (surface failed)."""
+    """Validate a fault state: 0 (none), 1 (aft), 2 (surface) or 3 (front failed).
+
+    Parameters
+    ----------
+    delta : int
+        The fault state (:data:`auvblocks.model.signals.FAULT_STATES`).
+
+    Returns
+    -------
+    int
+    """
+    states = ", ".join(f"{k} ({v[0]})" for k, v in FAULT_STATES.items())
+    if isinstance(delta, (bool, np.bool_, str, bytes)):
+        raise ParameterError(f"delta must be one of {states}, got {delta!r}")
     try:
         d = float(delta)
     except (TypeError, ValueError) as exc:
-        raise ParameterError(f"delta must be 0, 1 or 2, got {delta!r}") from exc
+        raise ParameterError(f"delta must be one of {states}, got {delta!r}") from exc
     k = int(round(d)) if math.isfinite(d) else -1
     if k not in FAULT_STATES or abs(d - k) > 1e-9:
         raise ParameterError(
-            f"delta must be 0 (faultless), 1 (aft failed) or 2 (surface failed), got {delta!r};"
-            " there is no allocation for any other fault state"
+            f"delta must be one of {states}, got {delta!r}; there is no allocation for any "
+            "other fault state"
         )
     return k
 
@@ -78,7 +91,20 @@ def allocation_matrix(delta, L_f: float, L_a: float) -> NDArray[np.float64]:
 
     delta = 0: thrust split so that the thrusters make no moment, surface makes
     the moment; delta = 1: the front thruster makes all heave and the surface
-    cancels its moment; delta = 2: the thrusters make heave and moment.
+    cancels its moment; delta = 2: the thrusters make heave and moment; delta = 3
+    (front thruster failed, not in the paper): the aft thruster makes all heave
+    and the surface cancels its moment, u_y = tau_M - L_a tau_Z.
+
+    Parameters
+    ----------
+    delta : int
+        Fault state.
+    L_f, L_a : float
+        Lever arms of the front and aft thrusters [m].
+
+    Returns
+    -------
+    (3, 2) array
     """
     k = fault_state(delta)
     L = L_f + L_a
@@ -86,6 +112,8 @@ def allocation_matrix(delta, L_f: float, L_a: float) -> NDArray[np.float64]:
         return np.array([[L_a / L, 0.0], [L_f / L, 0.0], [0.0, 1.0]])
     if k == 1:
         return np.array([[1.0, 0.0], [0.0, 0.0], [L_f, 1.0]])
+    if k == 3:
+        return np.array([[0.0, 0.0], [1.0, 0.0], [-L_a, 1.0]])
     return np.array([[L_a, -1.0], [L_f, 1.0], [0.0, 0.0]]) / L
 
 
@@ -179,9 +207,9 @@ def actuator_map_output(t, x, u, p, w, y):
 
 @_k.jit
 def allocation_output(t, x, u, p, w, y):
-    """u_cmd = B_bar(delta) [tauc_Z, tauc_M]; p holds B_bar(0), B_bar(1), B_bar(2) (3x3x2)."""
+    """u_cmd = B_bar(delta) [tauc_Z, tauc_M]; p holds B_bar(0) .. B_bar(3) (4x3x2)."""
     d = u[2]
-    if not (d == 0.0 or d == 1.0 or d == 2.0):
+    if not (d == 0.0 or d == 1.0 or d == 2.0 or d == 3.0):
         for i in range(3):
             y[i] = np.nan
         return
@@ -229,7 +257,7 @@ def fault_tolerant_allocation(
     Notes
     -----
     inputs ``tauc_Z`` [N], ``tauc_M`` [N m], ``delta`` [-]; outputs ``u_f``,
-    ``u_a`` [N], ``u_y`` [N m]. A ``delta`` other than 0, 1 or 2 (the detector
+    ``u_a`` [N], ``u_y`` [N m]. A ``delta`` other than 0, 1, 2 or 3 (the detector
     makes only those) gives NaN commands: there is no allocation for it.
     """
     return _switched_allocation("fault_tolerant", vehicle, name)

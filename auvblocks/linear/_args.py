@@ -15,6 +15,7 @@ import numpy as np
 from .._checks import choice, real
 from ..blocks.allocation import fault_state
 from ..exceptions import ParameterError
+from ..model.signals import FAULT_STATES
 
 
 def _scalar(value) -> bool:
@@ -40,12 +41,10 @@ def option(value, name: str, options: Sequence[str]) -> str:
 
 
 def fault(value, name: str = "fault") -> int:
-    """A fault state delta 0, 1 or 2 given as a number; a bool or a str is not one."""
+    """A fault state delta (0 to 3) given as a number; a bool or a str is not one."""
     if isinstance(value, (bool, np.bool_, str, bytes)) or not _scalar(value):
-        raise ParameterError(
-            f"{name} must be a fault state 0 (faultless), 1 (aft failed) or 2 (surface "
-            f"failed), got {shown(value)}"
-        )
+        states = ", ".join(f"{k} ({v[0]})" for k, v in FAULT_STATES.items())
+        raise ParameterError(f"{name} must be a fault state {states}, got {shown(value)}")
     try:
         return fault_state(value)
     except ParameterError as exc:

@@ -21,6 +21,10 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from ._jitcache import purge_stale_cache
+
+purge_stale_cache()  # before any kernel loads its cached machine code
+
 
 def jit(func):
     """Compile ``func`` in nopython mode, caching the machine code on disk.

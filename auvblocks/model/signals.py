@@ -18,8 +18,14 @@ Delta_X ... _N      inertial-frame disturbance (Eq. 1)                     N, N 
 u_f u_a u_y         actuator commands after allocation (Eq. 14/18)         N, N, N m
 F_f F_a M_y         actuator outputs: front, aft thruster, surface         N, N, N m
 F_f_dot ...         actuator output rates                                  N/s, N m/s
-health_f/_a/_y      1 while the actuator works, 0 once it has failed       -
-delta               detected fault state: 0 none, 1 aft, 2 surface         -
+health_f/_a/_y      true effectiveness k of each actuator (1 healthy)      -
+stuck_*             0 free, 1 stuck at its last output, 2 at stuck_value   -
+stuck_value_*       output of an actuator stuck at a given value           N, N m
+bias_*              offset added to the delivered output                   N, N m
+lag_scale_*         factor on the actuator lag's time constants            -
+declared_*          effectiveness the fault detection declares             -
+k_hat_*             effectiveness the controller uses (after threshold)    -
+delta               detected fault state: 0 none, 1 aft, 2 surface, 3 front -
 X_main              surge force of the main thruster (flight, Figure 3)    N
 <eta>_d             reference position/attitude                            m, rad
 <eta>_d_dot         reference rate                                         m/s, rad/s
@@ -45,6 +51,12 @@ COMMANDS = ("u_f", "u_a", "u_y")
 OUTPUTS = ("F_f", "F_a", "M_y")
 RATES = ("F_f_dot", "F_a_dot", "M_y_dot")
 HEALTH = ("health_f", "health_a", "health_y")
+STUCK = ("stuck_f", "stuck_a", "stuck_y")
+STUCK_VALUE = ("stuck_value_f", "stuck_value_a", "stuck_value_y")
+BIAS = ("bias_f", "bias_a", "bias_y")
+LAG_SCALE = ("lag_scale_f", "lag_scale_a", "lag_scale_y")
+DECLARED = ("declared_f", "declared_a", "declared_y")
+K_HAT = ("k_hat_f", "k_hat_a", "k_hat_y")
 DELTA_SIGNAL = "delta"
 MAIN_THRUST = "X_main"
 
@@ -63,6 +75,13 @@ __all__ = [
     "OUTPUTS",
     "RATES",
     "HEALTH",
+    "STUCK",
+    "STUCK_VALUE",
+    "BIAS",
+    "LAG_SCALE",
+    "DECLARED",
+    "K_HAT",
+    "FAULT_SIGNALS",
     "DELTA_SIGNAL",
     "MAIN_THRUST",
     "Actuator",
@@ -73,6 +92,7 @@ __all__ = [
     "FAULT_BY_NAME",
     "FAULT_NAMES",
     "fault_index",
+    "fault_signals",
 ]
 
 
@@ -138,11 +158,12 @@ ACTUATOR_BY_KEY = {a.key: a for a in ACTUATOR_TABLE}
 
 #: The paper's fault states: delta -> (description, name of the failed actuator or None).
 #: Fault state 0 is "no fault"; the paper allocates for the aft thruster (1) and the
-#: control surface (2) failing.
+#: control surface (2) failing; state 3 (front thruster) is this toolkit's addition.
 FAULT_STATES = {
     0: ("faultless", None),
     1: ("aft thruster failed", "aft"),
     2: ("control surface failed", "surface"),
+    3: ("front thruster failed", "front"),
 }
 
 #: Fault name (None = no fault) -> fault state delta. The one spelling of a fault in the
@@ -156,3 +177,24 @@ FAULT_NAMES = tuple(FAULT_BY_NAME)
 def fault_index(fault: str | None) -> int | None:
     """Index in ``[F_f, F_a, M_y]`` of the actuator that ``fault`` fails (None: none)."""
     return None if fault is None else ACTUATOR_BY_NAME[fault].index
+
+
+def fault_signals(act: Actuator) -> tuple[str, ...]:
+    """The fault signals one actuator block reads, in its input order after the command.
+
+    Parameters
+    ----------
+    act : Actuator
+        The actuator.
+
+    Returns
+    -------
+    tuple of str
+        ``health_*``, ``stuck_*``, ``stuck_value_*``, ``bias_*``, ``lag_scale_*``.
+    """
+    i = act.index
+    return (HEALTH[i], STUCK[i], STUCK_VALUE[i], BIAS[i], LAG_SCALE[i])
+
+
+#: Every true fault signal, actuator by actuator (the faults block's first outputs).
+FAULT_SIGNALS = tuple(s for a in ACTUATOR_TABLE for s in fault_signals(a))

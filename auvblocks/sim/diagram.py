@@ -37,6 +37,7 @@ from ..model.signals import (
     ETA_D,
     ETA_D_DOT,
     HEALTH,
+    K_HAT,
     MAIN_THRUST,
     NU,
     OUTPUTS,
@@ -76,6 +77,7 @@ DIAGRAM_OUTPUTS = (
     + TAU
     + HEALTH
     + (DELTA_SIGNAL,)
+    + K_HAT
 )
 
 _ALLOCATION_FACTORIES = {
@@ -169,8 +171,8 @@ def diagram_blocks(options: LoopOptions | None = None, **fields) -> dict[str, ct
     if loop is not None:
         blocks["main_thruster"] = main_thruster_block(vehicle, loop)
     blocks["plant"] = fossen_plant(vehicle, coriolis=opts.coriolis, restoring=opts.restoring)
-    blocks["faults"] = fault_schedule(opts.faults)
-    blocks["detector"] = fault_detector()
+    blocks["faults"] = fault_schedule(opts.schedule)
+    blocks["detector"] = fault_detector(opts.detector)
     return blocks
 
 

@@ -15,7 +15,7 @@ from .._checks import choice, real
 from ..blocks.actuators import ACTUATOR_MODELS
 from ..blocks.allocation import ALLOCATION_MATRICES, SURFACE_AUTHORITY_OPTIONS
 from ..blocks.controllers import CONTROLLERS
-from ..blocks.faults import FaultSchedule
+from ..blocks.faults import Detector, Fault, FaultSchedule, Loss
 from ..blocks.main_thruster import SurgeLoop
 from ..blocks.plant import CORIOLIS_OPTIONS, RESTORING_OPTIONS
 from ..blocks.reference import Trajectory, ramp_reference
@@ -69,10 +69,16 @@ class LoopOptions:
         :attr:`allocation_method`.
     actuator_model : {"filter_then_saturate", "saturate_then_filter"}
         Which reading of Eqs. 36-39 the actuators use.
-    fault : {None, "aft", "surface"}
-        The actuator that fails (None: no fault).
+    fault : {None, "aft", "surface", "front"}
+        Short form of a total loss: the actuator that fails (None: no fault) ...
     fault_time : float
-        Its onset [s]; >= 0.
+        ... and its onset [s]; >= 0. Same as ``faults=[Loss(fault, at=fault_time)]``.
+    faults : tuple of Fault
+        Faults of any kind (:mod:`auvblocks.faults`: ``Loss``, ``Stuck``, ``Bias``,
+        ``Intermittent``, ``Slowed``), any actuator, several per run; they add to
+        the short form.
+    detector : Detector, optional
+        What the controller's fault detection declares, and when; default ideal.
     reference : Trajectory, optional
         Default: the paper's 50 m ramp in 5 s with 0.01 s corner pulses.
     vehicle, gains : Vehicle, Gains, optional
@@ -100,6 +106,8 @@ class LoopOptions:
     actuator_model: str = "filter_then_saturate"
     fault: str | None = None
     fault_time: float = 0.0
+    faults: tuple[Fault, ...] = ()
+    detector: Detector | None = None
     reference: Trajectory | None = None
     vehicle: Vehicle | None = None
     gains: Gains | None = None
@@ -117,6 +125,8 @@ class LoopOptions:
         choice(self.actuator_model, "actuator_model", ACTUATOR_MODELS)
         choice(self.fault, "fault", FAULT_NAMES)
         object.__setattr__(self, "fault_time", real(self.fault_time, "fault_time", lo=0.0))
+        object.__setattr__(self, "faults", FaultSchedule(self.faults).faults)
+        _instance(self.detector, "detector", Detector)
         _instance(self.reference, "reference", Trajectory)
         _instance(self.vehicle, "vehicle", Vehicle)
         _instance(self.gains, "gains", Gains)
@@ -162,9 +172,16 @@ class LoopOptions:
         return ramp_reference() if self.reference is None else self.reference
 
     @property
-    def faults(self) -> FaultSchedule:
-        """The fault schedule."""
-        return FaultSchedule(self.fault, self.fault_time if self.fault else 0.0)
+    def all_faults(self) -> tuple[Fault, ...]:
+        """The short-form fault (if any) followed by ``faults``."""
+        short = () if self.fault is None else (Loss(self.fault, at=self.fault_time),)
+        return short + self.faults
+
+    @property
+    def schedule(self) -> FaultSchedule:
+        """The fault schedule: every fault and the detector."""
+        det = Detector() if self.detector is None else self.detector
+        return FaultSchedule(self.all_faults, det)
 
     @property
     def main_thruster(self) -> SurgeLoop | None:

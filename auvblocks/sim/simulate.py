@@ -156,7 +156,9 @@ class Scenario(LoopOptions):
         if not isinstance(self.name, str):
             raise ParameterError(f"name must be a str, got {self.name!r}")
         if not self.name:
-            object.__setattr__(self, "name", f"{self.controller}_{self.fault or 'none'}")
+            kinds = [f"{type(f).__name__.lower()}_{f.actuator}" for f in self.faults]
+            label = "+".join(([self.fault] if self.fault else []) + kinds) or "none"
+            object.__setattr__(self, "name", f"{self.controller}_{label}")
 
     def system(self, path: str | None = None) -> ct.NonlinearIOSystem:
         """The closed loop of this scenario (Figure 5).
@@ -214,7 +216,7 @@ def paper_scenarios(actuator_model: str = "filter_then_saturate", **kwargs) -> d
 def event_times(scenario: Scenario) -> np.ndarray:
     """Segment boundaries: 0, the reference's corners, the fault onset, the horizon."""
     T = scenario.duration
-    ev = {0.0, T, *scenario.trajectory.events, *scenario.faults.events}
+    ev = {0.0, T, *scenario.trajectory.events, *scenario.schedule.events}
     return np.array(sorted(t for t in ev if 0.0 <= t <= T))
 
 
