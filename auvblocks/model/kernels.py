@@ -18,11 +18,17 @@ Units and symbols as in :mod:`auvblocks.gnc`; equation numbers are the paper's
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numba
 import numpy as np
+from numpy.typing import NDArray
+
+#: A float64 vector or matrix (annotations only: numba ignores them).
+Array = NDArray[np.float64]
 
 
-def jit(func):
+def jit(func: Callable) -> Callable:
     """Compile ``func`` in nopython mode, caching the machine code on disk.
 
     Parameters
@@ -32,7 +38,8 @@ def jit(func):
 
     Returns
     -------
-    numba dispatcher
+    numba.core.registry.CPUDispatcher
+        The compiled function (its Python original is ``.py_func``).
     """
     return numba.njit(cache=True)(func)
 
@@ -62,7 +69,7 @@ __all__ = [
 
 
 @jit
-def _mv(A, x):
+def _mv(A: Array, x: Array) -> Array:
     """A @ x for a small dense matrix (a loop: faster than BLAS at 6 x 6)."""
     n, m = A.shape
     out = np.zeros(n)
@@ -75,7 +82,7 @@ def _mv(A, x):
 
 
 @jit
-def _mtv(A, x):
+def _mtv(A: Array, x: Array) -> Array:
     """A.T @ x for a small dense matrix."""
     n, m = A.shape
     out = np.zeros(m)
@@ -88,7 +95,7 @@ def _mtv(A, x):
 
 
 @jit
-def _mm(A, B):
+def _mm(A: Array, B: Array) -> Array:
     """A @ B for small dense matrices."""
     n, k = A.shape
     m = B.shape[1]
@@ -103,8 +110,19 @@ def _mm(A, B):
 
 
 @jit
-def Smtrx(a):
-    """S(a) with S(a) b = a x b (Fossen Eq. 2.10)."""
+def Smtrx(a: Array) -> Array:
+    """Skew-symmetric matrix S(a) with S(a) b = a x b (Fossen Eq. 2.10).
+
+    Parameters
+    ----------
+    a : (3,) ndarray
+        The vector a.
+
+    Returns
+    -------
+    (3, 3) ndarray
+        S(a) = -S(a)^T.
+    """
     S = np.zeros((3, 3))
     S[0, 1], S[0, 2] = -a[2], a[1]
     S[1, 0], S[1, 2] = a[2], -a[0]
@@ -113,8 +131,19 @@ def Smtrx(a):
 
 
 @jit
-def Rzyx(phi, theta, psi):
-    """Rotation body -> NED for zyx Euler angles (Fossen Eq. 2.18)."""
+def Rzyx(phi: float, theta: float, psi: float) -> Array:
+    """Rotation body -> NED for zyx Euler angles (Fossen Eq. 2.18).
+
+    Parameters
+    ----------
+    phi, theta, psi : float
+        Roll, pitch and yaw [rad].
+
+    Returns
+    -------
+    (3, 3) ndarray
+        R(phi, theta, psi), orthogonal with determinant 1.
+    """
     cphi, sphi = np.cos(phi), np.sin(phi)
     cth, sth = np.cos(theta), np.sin(theta)
     cpsi, spsi = np.cos(psi), np.sin(psi)
@@ -132,8 +161,19 @@ def Rzyx(phi, theta, psi):
 
 
 @jit
-def Tzyx(phi, theta):
-    """Euler-rate transform T(phi, theta) (Fossen Eq. 2.29); no singularity check."""
+def Tzyx(phi: float, theta: float) -> Array:
+    """Euler-rate transform T(phi, theta) (Fossen Eq. 2.29); no singularity check.
+
+    Parameters
+    ----------
+    phi, theta : float
+        Roll and pitch [rad]; infinite entries at |theta| = 90 deg.
+
+    Returns
+    -------
+    (3, 3) ndarray
+        T with [phi, theta, psi]_dot = T [p, q, r].
+    """
     cphi, sphi = np.cos(phi), np.sin(phi)
     cth = np.cos(theta)
     tth = np.sin(theta) / cth
@@ -145,8 +185,19 @@ def Tzyx(phi, theta):
 
 
 @jit
-def Tzyx_inv(phi, theta):
-    """Inverse of T(phi, theta) (Fossen Eq. 2.28)."""
+def Tzyx_inv(phi: float, theta: float) -> Array:
+    """Inverse of T(phi, theta) (Fossen Eq. 2.28); finite for every angle.
+
+    Parameters
+    ----------
+    phi, theta : float
+        Roll and pitch [rad].
+
+    Returns
+    -------
+    (3, 3) ndarray
+        T^-1 with [p, q, r] = T^-1 [phi, theta, psi]_dot.
+    """
     cphi, sphi = np.cos(phi), np.sin(phi)
     cth, sth = np.cos(theta), np.sin(theta)
     T = np.zeros((3, 3))
@@ -157,8 +208,21 @@ def Tzyx_inv(phi, theta):
 
 
 @jit
-def J(eta):
-    """J(eta) = blkdiag(Rzyx, Tzyx) (Fossen Eq. 2.40); no singularity check."""
+def J(eta: Array) -> Array:
+    """Kinematic transform J(eta) = blkdiag(Rzyx, Tzyx) (Fossen Eq. 2.40).
+
+    No singularity check.
+
+    Parameters
+    ----------
+    eta : (6,) ndarray
+        Position and attitude [x, y, z, phi, theta, psi] [m, rad].
+
+    Returns
+    -------
+    (6, 6) ndarray
+        J with eta_dot = J(eta) nu.
+    """
     out = np.zeros((6, 6))
     out[:3, :3] = Rzyx(eta[3], eta[4], eta[5])
     out[3:, 3:] = Tzyx(eta[3], eta[4])
@@ -166,8 +230,19 @@ def J(eta):
 
 
 @jit
-def J_inv(eta):
-    """J(eta)^-1 = blkdiag(Rzyx^T, Tzyx^-1)."""
+def J_inv(eta: Array) -> Array:
+    """Inverse kinematic transform J(eta)^-1 = blkdiag(Rzyx^T, Tzyx^-1).
+
+    Parameters
+    ----------
+    eta : (6,) ndarray
+        Position and attitude [m, rad].
+
+    Returns
+    -------
+    (6, 6) ndarray
+        J^-1 with nu = J(eta)^-1 eta_dot.
+    """
     out = np.zeros((6, 6))
     out[:3, :3] = Rzyx(eta[3], eta[4], eta[5]).T
     out[3:, 3:] = Tzyx_inv(eta[3], eta[4])
@@ -175,8 +250,23 @@ def J_inv(eta):
 
 
 @jit
-def J_dot(eta, nu):
-    """d/dt J(eta) along eta_dot = J nu: R S(omega) (Fossen Eq. 2.56) and d/dt T."""
+def J_dot(eta: Array, nu: Array) -> Array:
+    """Time derivative of J(eta) along eta_dot = J nu.
+
+    R S(omega) (Fossen Eq. 2.56) and d/dt T by the chain rule; no singularity check.
+
+    Parameters
+    ----------
+    eta : (6,) ndarray
+        Position and attitude [m, rad].
+    nu : (6,) ndarray
+        Body velocity [u, v, w, p, q, r] [m/s, rad/s].
+
+    Returns
+    -------
+    (6, 6) ndarray
+        d/dt J(eta) [1/s].
+    """
     phi, theta, psi = eta[3], eta[4], eta[5]
     omega = nu[3:].copy()
     rates = _mv(Tzyx(phi, theta), omega)
@@ -197,8 +287,23 @@ def J_dot(eta, nu):
 
 
 @jit
-def J_inv_dot(eta, nu):
-    """d/dt J(eta)^-1 along eta_dot = J nu: -S(omega) R^T and d/dt T^-1."""
+def J_inv_dot(eta: Array, nu: Array) -> Array:
+    """Time derivative of J(eta)^-1 along eta_dot = J nu.
+
+    -S(omega) R^T and d/dt T^-1 by the chain rule.
+
+    Parameters
+    ----------
+    eta : (6,) ndarray
+        Position and attitude [m, rad].
+    nu : (6,) ndarray
+        Body velocity [m/s, rad/s].
+
+    Returns
+    -------
+    (6, 6) ndarray
+        d/dt J(eta)^-1 [1/s].
+    """
     phi, theta, psi = eta[3], eta[4], eta[5]
     omega = nu[3:].copy()
     rates = _mv(Tzyx(phi, theta), omega)
@@ -216,8 +321,21 @@ def J_inv_dot(eta, nu):
 
 
 @jit
-def m2c(M, nu):
-    """Coriolis-centripetal matrix C(nu) from the symmetric part of M (Fossen Eq. 3.46)."""
+def m2c(M: Array, nu: Array) -> Array:
+    """Coriolis-centripetal matrix C(nu) from the symmetric part of M (Fossen Eq. 3.46).
+
+    Parameters
+    ----------
+    M : (6, 6) ndarray
+        Mass matrix [kg, kg m, kg m^2].
+    nu : (6,) ndarray
+        Body velocity [m/s, rad/s].
+
+    Returns
+    -------
+    (6, 6) ndarray
+        C(nu), skew-symmetric [kg/s, kg m/s, kg m^2/s].
+    """
     Ms = 0.5 * (M + M.T)
     a = _mv(Ms[:3, :3].copy(), nu[:3].copy()) + _mv(Ms[:3, 3:].copy(), nu[3:].copy())
     b = _mv(Ms[3:, :3].copy(), nu[:3].copy()) + _mv(Ms[3:, 3:].copy(), nu[3:].copy())
@@ -230,8 +348,23 @@ def m2c(M, nu):
 
 
 @jit
-def gvect(W, B, theta, phi, r_bg, r_bb):
-    """Restoring forces and moments g(eta) of a submerged body (Fossen Eq. 4.6)."""
+def gvect(W: float, B: float, theta: float, phi: float, r_bg: Array, r_bb: Array) -> Array:
+    """Restoring forces and moments g(eta) of a submerged body (Fossen Eq. 4.6).
+
+    Parameters
+    ----------
+    W, B : float
+        Weight and buoyancy [N].
+    theta, phi : float
+        Pitch and roll [rad].
+    r_bg, r_bb : (3,) ndarray
+        Centres of gravity and buoyancy in the body frame [m].
+
+    Returns
+    -------
+    (6,) ndarray
+        g(eta) [N, N, N, N m, N m, N m].
+    """
     xg, yg, zg = r_bg[0], r_bg[1], r_bg[2]
     xb, yb, zb = r_bb[0], r_bb[1], r_bb[2]
     cth, sth = np.cos(theta), np.sin(theta)
@@ -247,17 +380,72 @@ def gvect(W, B, theta, phi, r_bg, r_bb):
 
 
 @jit
-def damping_force(D_lin, D_quad, nu, v):
-    """D(nu) v with D(nu) = diag(D_lin) + diag(D_quad |nu|) (Table 2)."""
+def damping_force(D_lin: Array, D_quad: Array, nu: Array, v: Array) -> Array:
+    """Damping force D(nu) v with D(nu) = diag(D_lin) + diag(D_quad |nu|) (Table 2).
+
+    Parameters
+    ----------
+    D_lin, D_quad : (6,) ndarray
+        Linear [N s/m] and quadratic [N s^2/m^2] damping coefficients.
+    nu : (6,) ndarray
+        Body velocity at which D is evaluated [m/s, rad/s].
+    v : (6,) ndarray
+        Velocity D multiplies (nu itself, or a reference velocity nu_r) [m/s, rad/s].
+
+    Returns
+    -------
+    (6,) ndarray
+        D(nu) v [N, N m].
+    """
     return (D_lin + D_quad * np.abs(nu)) * v
 
 
 @jit
-def fossen_rhs(eta, nu, tau, Delta, M, M_inv, D_lin, D_quad, coriolis, restoring, W, B, r_bg, r_bb):
-    """(eta_dot, nu_dot) of M nu_dot + C nu + D nu + g = tau + J^T Delta, eta_dot = J nu.
+def fossen_rhs(
+    eta: Array,
+    nu: Array,
+    tau: Array,
+    Delta: Array,
+    M: Array,
+    M_inv: Array,
+    D_lin: Array,
+    D_quad: Array,
+    coriolis: int,
+    restoring: int,
+    W: float,
+    B: float,
+    r_bg: Array,
+    r_bb: Array,
+) -> tuple[Array, Array]:
+    """Plant dynamics M nu_dot + C nu + D nu + g = tau + J^T Delta, eta_dot = J nu (Eq. 1).
 
-    ``coriolis`` and ``restoring`` are flags: 0 for zero (Table 2), 1 for Fossen's
-    m2c / gvect.
+    Parameters
+    ----------
+    eta : (6,) ndarray
+        Position and attitude [m, rad].
+    nu : (6,) ndarray
+        Body velocity [m/s, rad/s].
+    tau : (6,) ndarray
+        Generalised actuator force on the hull [N, N m].
+    Delta : (6,) ndarray
+        Inertial-frame disturbance [N, N m].
+    M, M_inv : (6, 6) ndarray
+        Mass matrix and its inverse [kg, kg m, kg m^2].
+    D_lin, D_quad : (6,) ndarray
+        Linear [N s/m] and quadratic [N s^2/m^2] damping.
+    coriolis, restoring : int
+        0: the term is zero (Table 2); 1: Fossen's m2c / gvect.
+    W, B : float
+        Weight and buoyancy [N] (used when ``restoring``).
+    r_bg, r_bb : (3,) ndarray
+        Centres of gravity and buoyancy [m] (used when ``restoring``).
+
+    Returns
+    -------
+    eta_dot : (6,) ndarray
+        [m/s, rad/s].
+    nu_dot : (6,) ndarray
+        [m/s^2, rad/s^2].
     """
     Jm = J(eta)
     force = tau + _mtv(Jm, Delta) - damping_force(D_lin, D_quad, nu, nu)
@@ -270,9 +458,48 @@ def fossen_rhs(eta, nu, tau, Delta, M, M_inv, D_lin, D_quad, coriolis, restoring
 
 @jit
 def pid_law(
-    eta, nu, eta_d, eta_d_dot, eta_d_ddot, Delta_hat, M, D_lin, D_quad, Kp, Lam, Kd, coriolis
-):
-    """Model-based PID of Eq. 3; returns (tau_c, s). See :func:`auvblocks.controllers.pid_law`."""
+    eta: Array,
+    nu: Array,
+    eta_d: Array,
+    eta_d_dot: Array,
+    eta_d_ddot: Array,
+    Delta_hat: Array,
+    M: Array,
+    D_lin: Array,
+    D_quad: Array,
+    Kp: Array,
+    Lam: Array,
+    Kd: Array,
+    coriolis: int,
+) -> tuple[Array, Array]:
+    """Model-based PID control law of Eq. 3.
+
+    Parameters
+    ----------
+    eta : (6,) ndarray
+        Position and attitude [m, rad].
+    nu : (6,) ndarray
+        Body velocity [m/s, rad/s].
+    eta_d, eta_d_dot, eta_d_ddot : (6,) ndarray
+        Reference and its first two time derivatives [m, rad; /s; /s^2].
+    Delta_hat : (6,) ndarray
+        Disturbance estimate [N, N m] (Eq. 4).
+    M : (6, 6) ndarray
+        Mass matrix [kg, kg m, kg m^2].
+    D_lin, D_quad : (6,) ndarray
+        Linear [N s/m] and quadratic [N s^2/m^2] damping.
+    Kp, Lam, Kd : (6,) ndarray
+        Diagonals of the proportional, Lambda [1/s] and derivative gain matrices.
+    coriolis : int
+        1 to include C(nu) nu_r (Fossen's m2c), 0 for C = 0 (Table 2).
+
+    Returns
+    -------
+    tau_c : (6,) ndarray
+        Commanded generalised force [N, N m].
+    s : (6,) ndarray
+        Sliding variable eta_t_dot + Lambda eta_t [m/s, rad/s].
+    """
     Jm = J(eta)
     Ji = J_inv(eta)
     Jid = J_inv_dot(eta, nu)
@@ -290,8 +517,25 @@ def pid_law(
 
 
 @jit
-def saturation_sum(F, F_dot, limits, k, lam):
-    """Sigma = sum_i k_i exp(lam (F_i^2 - lim_i^2)) 2 lam F_i F_dot_i (Eq. 30)."""
+def saturation_sum(F: Array, F_dot: Array, limits: Array, k: Array, lam: float) -> float:
+    """Saturation term Sigma = sum_i k_i exp(lam (F_i^2 - lim_i^2)) 2 lam F_i F_dot_i (Eq. 30).
+
+    Parameters
+    ----------
+    F, F_dot : (3,) ndarray
+        Actuator outputs [N, N, N m] and their rates [N/s, N/s, N m/s].
+    limits : (3,) ndarray
+        Actuator limits [N, N, N m].
+    k : (3,) ndarray
+        Weights k_f, k_a, k_y of the exponential terms.
+    lam : float
+        Sensitivity lambda [1/N^2].
+
+    Returns
+    -------
+    float
+        Sigma.
+    """
     total = 0.0
     for i in range(F.shape[0]):
         total += (
@@ -301,34 +545,86 @@ def saturation_sum(F, F_dot, limits, k, lam):
 
 
 @jit
-def saturation_compensation(s, sigma, eps):
-    """s / (|s|^2 + eps) * sigma."""
+def saturation_compensation(s: Array, sigma: float, eps: float) -> Array:
+    """Compensation term s / (|s|^2 + eps) * Sigma of Eq. 30.
+
+    Parameters
+    ----------
+    s : (6,) ndarray
+        Sliding variable [m/s, rad/s].
+    sigma : float
+        Saturation term Sigma (:func:`saturation_sum`).
+    eps : float
+        Regularisation [(m/s)^2]; > 0.
+
+    Returns
+    -------
+    (6,) ndarray
+        The compensation, before the J^T of Eq. 30.
+    """
     return s * (sigma / (np.dot(s, s) + eps))
 
 
 @jit
 def saturation_aware_law(
-    eta,
-    nu,
-    eta_d,
-    eta_d_dot,
-    eta_d_ddot,
-    Delta_hat,
-    F,
-    F_dot,
-    M,
-    D_lin,
-    D_quad,
-    Kp,
-    Lam,
-    Kd,
-    coriolis,
-    limits,
-    k,
-    lam,
-    eps,
-):
-    """Eq. 30: Eq. 3 minus J^T s / (|s|^2 + eps) Sigma; returns (tau_c, s)."""
+    eta: Array,
+    nu: Array,
+    eta_d: Array,
+    eta_d_dot: Array,
+    eta_d_ddot: Array,
+    Delta_hat: Array,
+    F: Array,
+    F_dot: Array,
+    M: Array,
+    D_lin: Array,
+    D_quad: Array,
+    Kp: Array,
+    Lam: Array,
+    Kd: Array,
+    coriolis: int,
+    limits: Array,
+    k: Array,
+    lam: float,
+    eps: float,
+) -> tuple[Array, Array]:
+    """Saturation-aware control law of Eq. 30: Eq. 3 minus J^T s / (|s|^2 + eps) Sigma.
+
+    Parameters
+    ----------
+    eta : (6,) ndarray
+        Position and attitude [m, rad].
+    nu : (6,) ndarray
+        Body velocity [m/s, rad/s].
+    eta_d, eta_d_dot, eta_d_ddot : (6,) ndarray
+        Reference and its first two time derivatives [m, rad; /s; /s^2].
+    Delta_hat : (6,) ndarray
+        Disturbance estimate [N, N m].
+    F, F_dot : (3,) ndarray
+        Actuator outputs [N, N, N m] and rates [N/s, N/s, N m/s].
+    M : (6, 6) ndarray
+        Mass matrix [kg, kg m, kg m^2].
+    D_lin, D_quad : (6,) ndarray
+        Linear [N s/m] and quadratic [N s^2/m^2] damping.
+    Kp, Lam, Kd : (6,) ndarray
+        Diagonals of the proportional, Lambda [1/s] and derivative gain matrices.
+    coriolis : int
+        1 to include C(nu) (Fossen's m2c), 0 for C = 0.
+    limits : (3,) ndarray
+        Actuator limits [N, N, N m].
+    k : (3,) ndarray
+        Saturation weights k_f, k_a, k_y.
+    lam : float
+        Sensitivity lambda [1/N^2].
+    eps : float
+        Regularisation [(m/s)^2].
+
+    Returns
+    -------
+    tau_c : (6,) ndarray
+        Commanded generalised force [N, N m].
+    s : (6,) ndarray
+        Sliding variable [m/s, rad/s].
+    """
     tau_c, s = pid_law(
         eta, nu, eta_d, eta_d_dot, eta_d_ddot, Delta_hat, M, D_lin, D_quad, Kp, Lam, Kd, coriolis
     )
@@ -337,12 +633,42 @@ def saturation_aware_law(
 
 
 @jit
-def actuator_rhs(xi, xi_dot, u, healthy, a1, a2, limit, filter_first):
-    """(xi_dot, xi_ddot) of 1/(1 + a1 s + a2 s^2) (Eqs. 37-39).
+def actuator_rhs(
+    xi: float,
+    xi_dot: float,
+    u: float,
+    healthy: float,
+    a1: float,
+    a2: float,
+    limit: float,
+    filter_first: bool,
+) -> tuple[float, float]:
+    """State derivative of one actuator lag 1/(1 + a1 s + a2 s^2) (Eqs. 37-39).
 
-    ``filter_first`` True: the filter is driven by the raw command
-    ("filter_then_saturate"); False: by the saturated command (as printed).
-    A failed actuator (healthy < 0.5) is frozen.
+    A failed actuator (``healthy`` < 0.5) is frozen.
+
+    Parameters
+    ----------
+    xi, xi_dot : float
+        Filter state and its rate [N or N m; per s].
+    u : float
+        Command [N or N m].
+    healthy : float
+        1 while the actuator works, 0 once it has failed.
+    a1, a2 : float
+        Lag coefficients [s, s^2].
+    limit : float
+        Saturation limit [N or N m].
+    filter_first : bool
+        True: the filter is driven by the raw command ("filter_then_saturate");
+        False: by the saturated command (as printed in the paper).
+
+    Returns
+    -------
+    xi_dot : float
+        [N/s or N m/s].
+    xi_ddot : float
+        [N/s^2 or N m/s^2].
     """
     if healthy < 0.5:
         return 0.0, 0.0
@@ -351,9 +677,31 @@ def actuator_rhs(xi, xi_dot, u, healthy, a1, a2, limit, filter_first):
 
 
 @jit
-def actuator_output(xi, xi_dot, healthy, limit, filter_first):
-    """(F, F_dot) of one actuator: zero when failed; clipped, with zero rate, at the limit
-    when ``filter_first``."""
+def actuator_output(
+    xi: float, xi_dot: float, healthy: float, limit: float, filter_first: bool
+) -> tuple[float, float]:
+    """Output and output rate of one actuator.
+
+    Zero when failed; clipped, with zero rate, at the limit when ``filter_first``.
+
+    Parameters
+    ----------
+    xi, xi_dot : float
+        Filter state and its rate [N or N m; per s].
+    healthy : float
+        1 while the actuator works, 0 once it has failed.
+    limit : float
+        Saturation limit [N or N m].
+    filter_first : bool
+        True when the filter is driven by the raw command and the output is clipped.
+
+    Returns
+    -------
+    F : float
+        Output [N or N m].
+    F_dot : float
+        Output rate [N/s or N m/s].
+    """
     if healthy < 0.5:
         return 0.0, 0.0
     if not filter_first or abs(xi) < limit:
@@ -362,8 +710,25 @@ def actuator_output(xi, xi_dot, healthy, limit, filter_first):
 
 
 @jit
-def actuator_forces(F_f, F_a, M_y, L_f, L_a):
-    """tau = [0, 0, F_f + F_a, 0, M_y + L_a F_a - L_f F_f, 0] (Eq. 13)."""
+def actuator_forces(F_f: float, F_a: float, M_y: float, L_f: float, L_a: float) -> Array:
+    """Generalised force of the actuators, tau = [0, 0, F_f + F_a, 0, M_y + L_a F_a - L_f F_f, 0].
+
+    Eq. 13 of the paper.
+
+    Parameters
+    ----------
+    F_f, F_a : float
+        Front and aft thruster forces [N].
+    M_y : float
+        Control-surface moment [N m].
+    L_f, L_a : float
+        Lever arms of the front and aft thrusters [m].
+
+    Returns
+    -------
+    (6,) ndarray
+        tau [N, N m].
+    """
     tau = np.zeros(6)
     tau[2] = F_f + F_a
     tau[4] = M_y + L_a * F_a - L_f * F_f
@@ -371,8 +736,23 @@ def actuator_forces(F_f, F_a, M_y, L_f, L_a):
 
 
 @jit
-def allocate(B, tauc_Z, tauc_M):
-    """u = B [tauc_Z, tauc_M] for a (3, 2) allocation matrix B_bar (Eqs. 14, 18)."""
+def allocate(B: Array, tauc_Z: float, tauc_M: float) -> Array:
+    """Actuator commands u = B [tauc_Z, tauc_M] (Eqs. 14, 18).
+
+    Parameters
+    ----------
+    B : (3, 2) ndarray
+        Allocation matrix B_bar.
+    tauc_Z : float
+        Commanded heave force [N].
+    tauc_M : float
+        Commanded pitch moment [N m].
+
+    Returns
+    -------
+    (3,) ndarray
+        Commands [u_f, u_a, u_y] [N, N, N m].
+    """
     u = np.empty(3)
     for i in range(3):
         u[i] = B[i, 0] * tauc_Z + B[i, 1] * tauc_M
