@@ -11,8 +11,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..exceptions import ParameterError, SingularityError
-from ..model import kernels as _k
+from .._checks import real, real_array
+from ..exceptions import SingularityError
+from . import kernels as _k
 
 __all__ = [
     "Smtrx",
@@ -33,10 +34,8 @@ PITCH_SINGULARITY_TOL = 1e-9
 
 
 def _vec(a: ArrayLike, n: int, name: str) -> NDArray[np.float64]:
-    v = np.asarray(a, dtype=float)
-    if v.shape != (n,):
-        raise ParameterError(f"{name} must have shape ({n},), got {v.shape}")
-    return v
+    """``a`` as a float64 vector of shape (n,): real, finite, else ParameterError."""
+    return np.array(real_array(a, name, (n,)))
 
 
 def _check_pitch(theta: float) -> float:
@@ -50,36 +49,95 @@ def _check_pitch(theta: float) -> float:
 
 
 def Smtrx(a: ArrayLike) -> NDArray[np.float64]:
-    """Skew-symmetric matrix S(a) with S(a) b = a x b (Fossen Eq. 2.10)."""
+    """Skew-symmetric matrix S(a) with S(a) b = a x b (Fossen Eq. 2.10).
+
+    Parameters
+    ----------
+    a : array_like, shape (3,)
+        The vector a.
+
+    Returns
+    -------
+    (3, 3) ndarray
+        S(a) = -S(a)^T.
+    """
     return _k.Smtrx(_vec(a, 3, "a"))
 
 
 def Rzyx(phi: float, theta: float, psi: float) -> NDArray[np.float64]:
-    """Rotation body -> NED for zyx Euler angles [rad] (Fossen Eq. 2.18)."""
-    return _k.Rzyx(float(phi), float(theta), float(psi))
+    """Rotation body -> NED for zyx Euler angles (Fossen Eq. 2.18).
+
+    Parameters
+    ----------
+    phi, theta, psi : float
+        Roll, pitch and yaw [rad].
+
+    Returns
+    -------
+    (3, 3) ndarray
+        R(phi, theta, psi), orthogonal with determinant 1.
+    """
+    return _k.Rzyx(real(phi, "phi"), real(theta, "theta"), real(psi, "psi"))
 
 
 def Tzyx(phi: float, theta: float) -> NDArray[np.float64]:
-    """Euler-rate transform: [phi, theta, psi]_dot = T(phi, theta) [p, q, r] (Eq. 2.29).
+    """Euler-rate transform T(phi, theta) (Fossen Eq. 2.29).
+
+    Parameters
+    ----------
+    phi, theta : float
+        Roll and pitch [rad].
+
+    Returns
+    -------
+    (3, 3) ndarray
+        T with [phi, theta, psi]_dot = T(phi, theta) [p, q, r].
 
     Raises
     ------
     SingularityError
         If |theta| = 90 deg.
     """
+    phi, theta = real(phi, "phi"), real(theta, "theta")
     _check_pitch(theta)
-    return _k.Tzyx(float(phi), float(theta))
+    return _k.Tzyx(phi, theta)
 
 
 def Tzyx_inv(phi: float, theta: float) -> NDArray[np.float64]:
-    """Inverse of :func:`Tzyx`; finite for every angle (Fossen Eq. 2.28)."""
-    return _k.Tzyx_inv(float(phi), float(theta))
+    """Inverse of :func:`Tzyx`; finite for every angle (Fossen Eq. 2.28).
+
+    Parameters
+    ----------
+    phi, theta : float
+        Roll and pitch [rad].
+
+    Returns
+    -------
+    (3, 3) ndarray
+        T^-1 with [p, q, r] = T^-1 [phi, theta, psi]_dot.
+    """
+    return _k.Tzyx_inv(real(phi, "phi"), real(theta, "theta"))
 
 
 def J(eta: ArrayLike) -> NDArray[np.float64]:
     """6-DOF kinematic transform, eta_dot = J(eta) nu (Fossen Eq. 2.40).
 
     J = blkdiag(Rzyx(phi, theta, psi), Tzyx(phi, theta)).
+
+    Parameters
+    ----------
+    eta : array_like, shape (6,)
+        Position and attitude [x, y, z, phi, theta, psi] [m, rad].
+
+    Returns
+    -------
+    (6, 6) ndarray
+        J(eta).
+
+    Raises
+    ------
+    SingularityError
+        If |theta| = 90 deg.
     """
     eta = _vec(eta, 6, "eta")
     _check_pitch(eta[4])
@@ -89,8 +147,21 @@ def J(eta: ArrayLike) -> NDArray[np.float64]:
 def J_inv(eta: ArrayLike) -> NDArray[np.float64]:
     """Inverse of :func:`J`: blkdiag(Rzyx^T, Tzyx^-1).
 
-    Raises :class:`SingularityError` at |theta| = 90 deg, where J itself does
-    not exist, although the formula would still be finite.
+    Parameters
+    ----------
+    eta : array_like, shape (6,)
+        Position and attitude [m, rad].
+
+    Returns
+    -------
+    (6, 6) ndarray
+        J(eta)^-1.
+
+    Raises
+    ------
+    SingularityError
+        At |theta| = 90 deg, where J itself does not exist, although the formula would
+        still be finite.
     """
     eta = _vec(eta, 6, "eta")
     _check_pitch(eta[4])
@@ -101,6 +172,23 @@ def J_dot(eta: ArrayLike, nu: ArrayLike) -> NDArray[np.float64]:
     """Time derivative of J(eta) along eta_dot = J(eta) nu.
 
     d/dt R = R S(omega) (Fossen Eq. 2.56); d/dt T by the chain rule in phi, theta.
+
+    Parameters
+    ----------
+    eta : array_like, shape (6,)
+        Position and attitude [m, rad].
+    nu : array_like, shape (6,)
+        Body velocity [u, v, w, p, q, r] [m/s, rad/s].
+
+    Returns
+    -------
+    (6, 6) ndarray
+        d/dt J(eta) [1/s].
+
+    Raises
+    ------
+    SingularityError
+        If |theta| = 90 deg.
     """
     eta = _vec(eta, 6, "eta")
     nu = _vec(nu, 6, "nu")
@@ -113,6 +201,23 @@ def J_inv_dot(eta: ArrayLike, nu: ArrayLike) -> NDArray[np.float64]:
 
     d/dt R^T = -S(omega) R^T; d/dt T^-1 by the chain rule in phi, theta.
     Equal to -J^-1 (d/dt J) J^-1 (tested).
+
+    Parameters
+    ----------
+    eta : array_like, shape (6,)
+        Position and attitude [m, rad].
+    nu : array_like, shape (6,)
+        Body velocity [m/s, rad/s].
+
+    Returns
+    -------
+    (6, 6) ndarray
+        d/dt J(eta)^-1 [1/s].
+
+    Raises
+    ------
+    SingularityError
+        If |theta| = 90 deg.
     """
     eta = _vec(eta, 6, "eta")
     nu = _vec(nu, 6, "nu")
@@ -124,15 +229,27 @@ def m2c(M: ArrayLike, nu: ArrayLike) -> NDArray[np.float64]:
     """Coriolis-centripetal matrix C(nu) from a 6x6 mass matrix (Fossen Eq. 3.46).
 
     Uses the symmetric part of M; C(nu) is skew-symmetric, so nu^T C(nu) nu = 0.
+
+    Parameters
+    ----------
+    M : array_like, shape (6, 6)
+        Mass matrix [kg, kg m, kg m^2].
+    nu : array_like, shape (6,)
+        Body velocity [m/s, rad/s].
+
+    Returns
+    -------
+    (6, 6) ndarray
+        C(nu) [kg/s, kg m/s, kg m^2/s].
     """
-    M = np.asarray(M, dtype=float)
-    if M.shape != (6, 6):
-        raise ParameterError(f"M must have shape (6, 6), got {M.shape}")
+    M = np.array(real_array(M, "M", (6, 6)))
     nu = _vec(nu, 6, "nu")
-    return _k.m2c(np.ascontiguousarray(M), nu)
+    return _k.m2c(M, nu)
 
 
-def gvect(W: float, B: float, theta: float, phi: float, r_bg: ArrayLike, r_bb: ArrayLike):
+def gvect(
+    W: float, B: float, theta: float, phi: float, r_bg: ArrayLike, r_bb: ArrayLike
+) -> NDArray[np.float64]:
     """Restoring forces and moments g(eta) of a submerged body (Fossen Eq. 4.6).
 
     Parameters
@@ -143,7 +260,12 @@ def gvect(W: float, B: float, theta: float, phi: float, r_bg: ArrayLike, r_bb: A
         Pitch and roll [rad].
     r_bg, r_bb : array_like, shape (3,)
         Centres of gravity and buoyancy in the body frame [m].
+
+    Returns
+    -------
+    (6,) ndarray
+        g(eta) [N, N, N, N m, N m, N m].
     """
     r_bg = _vec(r_bg, 3, "r_bg")
     r_bb = _vec(r_bb, 3, "r_bb")
-    return _k.gvect(float(W), float(B), float(theta), float(phi), r_bg, r_bb)
+    return _k.gvect(real(W, "W"), real(B, "B"), real(theta, "theta"), real(phi, "phi"), r_bg, r_bb)

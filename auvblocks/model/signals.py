@@ -31,6 +31,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .._checks import shown
+from ..exceptions import ParameterError
+
 ETA = ("x", "y", "z", "phi", "theta", "psi")
 NU = ("u", "v", "w", "p", "q", "r")
 DOF = ("X", "Y", "Z", "K", "M", "N")
@@ -154,5 +157,26 @@ FAULT_NAMES = tuple(FAULT_BY_NAME)
 
 
 def fault_index(fault: str | None) -> int | None:
-    """Index in ``[F_f, F_a, M_y]`` of the actuator that ``fault`` fails (None: none)."""
-    return None if fault is None else ACTUATOR_BY_NAME[fault].index
+    """Index of the actuator a fault fails, in every actuator vector ``[F_f, F_a, M_y]``.
+
+    Parameters
+    ----------
+    fault : str or None
+        ``"front"``, ``"aft"``, ``"surface"``, or None for no fault.
+
+    Returns
+    -------
+    int or None
+        0, 1 or 2; None when ``fault`` is None.
+
+    Raises
+    ------
+    ParameterError
+        If ``fault`` is not an actuator name or None.
+    """
+    if fault is None:
+        return None
+    if not isinstance(fault, str) or fault not in ACTUATOR_BY_NAME:
+        listed = ", ".join(repr(name) for name in (*ACTUATOR_BY_NAME, None))
+        raise ParameterError(f"fault must be one of {listed}, got {shown(fault)}")
+    return ACTUATOR_BY_NAME[fault].index
