@@ -241,3 +241,162 @@ def test_replace_returns_a_new_validated_copy():
     w = v.replace(F_lim=40.0)
     assert (v.F_lim, w.F_lim) == (50.0, 40.0)
     np.testing.assert_array_equal(w.M, v.M)
+
+
+# ------------------------------------------- one error family (issues 7 and 10) ----
+WRONG_TYPES_AND_VALUES = [
+    # (change, field named in the message, value quoted in the message)
+    ({"L_f": "1.0"}, "Vehicle.L_f", "'1.0'"),
+    ({"L_f": True}, "Vehicle.L_f", "True"),
+    ({"F_lim": True}, "Vehicle.F_lim", "True"),
+    ({"F_lim": "50"}, "Vehicle.F_lim", "'50'"),
+    ({"F_lim": np.True_}, "Vehicle.F_lim", "True"),
+    ({"M_lim": 1 + 2j}, "Vehicle.M_lim", "(1+2j)"),
+    ({"L_a": np.array([1.5])}, "Vehicle.L_a", "array([1.5])"),
+    ({"L_a": None}, "Vehicle.L_a", "None"),
+    ({"W": math.nan}, "Vehicle.W", "nan"),
+    ({"B": -math.inf}, "Vehicle.B", "-inf"),
+    ({"surface_ref_speed": 0.0}, "Vehicle.surface_ref_speed", "0.0"),
+    ({"thruster_tf": (True, 0.0125)}, "Vehicle.thruster_tf", "True"),
+    ({"thruster_tf": ("0.3", 0.0125)}, "Vehicle.thruster_tf", "'0.3'"),
+    ({"surface_tf": (0.6, math.nan)}, "Vehicle.surface_tf", "nan"),
+    ({"surface_tf": {"a1": 0.6, "a2": 0.05}}, "Vehicle.surface_tf", "'a1'"),
+    # arrays: bool, str and object dtypes, wrong shapes, non-finite entries
+    ({"M": np.eye(6, dtype=bool)}, "Vehicle.M", "bool"),
+    ({"M": [["1"] * 6] * 6}, "Vehicle.M", "<U1"),
+    ({"M": np.full((6, 6), None)}, "Vehicle.M", "object"),
+    ({"M": np.where(np.eye(6) > 0, math.inf, 0.0)}, "Vehicle.M", "inf"),
+    ({"D_lin": [True] * 6}, "Vehicle.D_lin", "bool"),
+    ({"D_lin": "1.5, 7.5"}, "Vehicle.D_lin", "'1.5, 7.5'"),
+    ({"D_quad": [1.0] * 5}, "Vehicle.D_quad", "(5,)"),
+    ({"D_quad": [[1.0] * 6]}, "Vehicle.D_quad", "(1, 6)"),
+    ({"D_lin": [1.0, [2.0], 3, 4, 5, 6]}, "Vehicle.D_lin", "[2.0]"),
+    ({"r_bg": [0.0, 0.0, math.nan]}, "Vehicle.r_bg", "nan"),
+    ({"r_bb": [0.0, 0.0]}, "Vehicle.r_bb", "(2,)"),
+    ({"r_bb": np.zeros(3, dtype=bool)}, "Vehicle.r_bb", "bool"),
+    ({"r_bg": np.zeros(3, dtype=complex)}, "Vehicle.r_bg", "complex"),
+]
+
+
+@pytest.mark.parametrize(
+    "change, field, value",
+    WRONG_TYPES_AND_VALUES,
+    ids=[f"{f}={v}" for _, f, v in WRONG_TYPES_AND_VALUES],
+)
+def test_wrong_vehicle_types_raise_parameter_error(change, field, value):
+    with pytest.raises(ParameterError) as info:
+        paper_vehicle().replace(**change)
+    msg = str(info.value)
+    assert field in msg
+    assert value in msg
+    assert "must be" in msg  # says what was expected
+
+
+# Non-physical values that made a run hang or overflow (issue 10): refused when built.
+OUT_OF_BOUNDS_VEHICLES = [
+    ({"thruster_tf": (1e-9, 1e-12)}, "Vehicle.thruster_tf", "1e-09"),
+    ({"surface_tf": (0.6, 1e-9)}, "Vehicle.surface_tf", "1e-09"),
+    ({"thruster_tf": (2e3, 0.0125)}, "Vehicle.thruster_tf", "2000.0"),
+    ({"thruster_tf": (1.0, 1e-5)}, "Vehicle.thruster_tf", "rad/s"),  # a 1e5 rad/s pole
+    ({"W": 1e12, "B": 1e12}, "Vehicle.W", "1000000000000.0"),
+    ({"B": 1e12}, "Vehicle.B", "1000000000000.0"),
+    ({"F_lim": 1e10}, "Vehicle.F_lim", "10000000000.0"),
+    ({"M_lim": 1e300}, "Vehicle.M_lim", "1e+300"),
+    ({"L_f": 1e4}, "Vehicle.L_f", "10000.0"),
+    ({"D_quad": [1e10] * 6}, "Vehicle.D_quad", "10000000000.0"),
+    ({"M": np.eye(6) * 1e12}, "Vehicle.M", "1000000000000.0"),
+    ({"r_bg": [0.0, 0.0, 1e6]}, "Vehicle.r_bg", "1000000.0"),
+    ({"surface_ref_speed": 1e3}, "Vehicle.surface_ref_speed", "1000.0"),
+]
+
+
+@pytest.mark.parametrize(
+    "change, field, value",
+    OUT_OF_BOUNDS_VEHICLES,
+    ids=[f"{f}={v}" for _, f, v in OUT_OF_BOUNDS_VEHICLES],
+)
+def test_out_of_bounds_vehicle_raises_at_construction(change, field, value):
+    with pytest.raises(ParameterError) as info:
+        paper_vehicle().replace(**change)
+    msg = str(info.value)
+    assert field in msg
+    assert value in msg
+
+
+def test_issue_10_reproducers_raise_when_built():
+    v = paper_vehicle()
+    fields = {f.name: getattr(v, f.name) for f in dataclasses.fields(v)}
+    with pytest.raises(ParameterError, match=r"Vehicle\.thruster_tf"):
+        Vehicle(**{**fields, "thruster_tf": (1e-9, 1e-12)})
+    with pytest.raises(ParameterError, match=r"Vehicle\.W"):
+        Vehicle(**{**fields, "W": 1e12, "B": 1e12})
+    g = paper_gains()
+    with pytest.raises(ParameterError, match=r"Gains\.Kd"):
+        g.replace(Kd=[0, 0, 1e300, 0, 50, 0])
+    with pytest.raises(ParameterError, match=r"Gains\.Kd"):
+        g.replace(Kd=1e300)  # a scalar where the diagonal belongs
+
+
+@pytest.mark.parametrize(
+    "change",
+    [
+        {"thruster_tf": (1e-6, 1e-6)},
+        {"thruster_tf": (0.06, 0.0025)},  # the fast-actuator vehicle of issue 10
+        {"surface_tf": (1e3, 1e3)},
+        {"F_lim": 1e9, "M_lim": 1e9},
+        {"W": 1e9, "B": 1e9},
+        {"L_f": 1e3},
+        {"F_lim": 50, "L_f": np.float32(1.0), "W": np.int64(3)},
+        {"D_lin": np.arange(6)},
+    ],
+    ids=str,
+)
+def test_values_at_the_bounds_and_numpy_scalars_are_accepted(change):
+    v = paper_vehicle().replace(**change)
+    for name, value in change.items():
+        got = getattr(v, name)
+        np.testing.assert_array_equal(np.asarray(got, float), np.asarray(value, float))
+        if np.ndim(value) == 0:
+            assert type(got) is float
+
+
+WRONG_GAINS = [
+    ({"gamma": True}, "Gains.gamma", "True"),
+    ({"k_f": "15"}, "Gains.k_f", "'15'"),
+    ({"k_y": np.False_}, "Gains.k_y", "False"),
+    ({"lam": None}, "Gains.lam", "None"),
+    ({"eps": math.inf}, "Gains.eps", "inf"),
+    ({"Kp": [True] * 6}, "Gains.Kp", "bool"),
+    ({"Lambda": ["0"] * 6}, "Gains.Lambda", "<U1"),
+    ({"Kd": np.zeros(6, dtype=object)}, "Gains.Kd", "object"),
+    ({"Kd": np.zeros((6, 1))}, "Gains.Kd", "(6, 1)"),
+    ({"Kp": [0, 0, 1e10, 0, 10, 0]}, "Gains.Kp", "10000000000.0"),
+    ({"Lambda": [0, 0, 0.01, 0, 1e300, 0]}, "Gains.Lambda", "1e+300"),
+    ({"gamma": 1e10}, "Gains.gamma", "10000000000.0"),
+    ({"k_a": 1e300}, "Gains.k_a", "1e+300"),
+    ({"lam": 1e10}, "Gains.lam", "10000000000.0"),
+    ({"eps": 1e10}, "Gains.eps", "10000000000.0"),
+]
+
+
+@pytest.mark.parametrize(
+    "change, field, value", WRONG_GAINS, ids=[f"{f}={v}" for _, f, v in WRONG_GAINS]
+)
+def test_wrong_gains_raise_parameter_error(change, field, value):
+    with pytest.raises(ParameterError) as info:
+        paper_gains().replace(**change)
+    msg = str(info.value)
+    assert field in msg
+    assert value in msg
+
+
+@pytest.mark.parametrize("make", [paper_vehicle, paper_gains])
+def test_replace_with_an_unknown_field_is_a_parameter_error(make):
+    obj = make()
+    with pytest.raises(ParameterError, match=rf"{type(obj).__name__} has no field.*'F_limit'"):
+        obj.replace(F_limit=40.0)
+
+
+def test_damping_checks_its_argument():
+    with pytest.raises(ParameterError, match=r"nu .*\(6,\)"):
+        paper_vehicle().damping([1.0, 2.0])

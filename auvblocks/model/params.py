@@ -10,13 +10,28 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
+from .._checks import real, real_array, shown
 from ..exceptions import ParameterError
 
-__all__ = ["Vehicle", "Gains", "paper_vehicle", "paper_gains", "PAPER_M"]
+__all__ = [
+    "Vehicle",
+    "Gains",
+    "paper_vehicle",
+    "paper_gains",
+    "PAPER_M",
+    "MAX_FORCE",
+    "MAX_MASS",
+    "MAX_LENGTH",
+    "MAX_SPEED",
+    "LAG_BOUNDS",
+    "MAX_LAG_POLE",
+    "MAX_GAIN",
+]
 
 #: Table 2 mass matrix (rigid body + added mass) [kg, kg m, kg m^2], row by row.
 PAPER_M = (
@@ -29,61 +44,91 @@ PAPER_M = (
 )
 
 
-def _array(obj, name: str, shape: tuple[int, ...]) -> NDArray[np.float64]:
-    try:
-        a = np.array(obj, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ParameterError(f"{name} must be numeric with shape {shape}, got {obj!r}") from exc
-    if a.shape != shape:
-        raise ParameterError(f"{name} must have shape {shape}, got {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ParameterError(f"{name} must be finite, got {a.tolist()}")
-    a.setflags(write=False)
-    return a
+#: Largest thruster or surface limit, weight or buoyancy, and damping coefficient accepted
+#: [N, N m, N s/m, N s^2/m^2]: beyond it a run is no longer physical, only stiff.
+MAX_FORCE = 1e9
+
+#: Largest magnitude of a mass-matrix entry accepted [kg, kg m, kg m^2].
+MAX_MASS = 1e9
+
+#: Largest thruster lever arm and centre-of-gravity/buoyancy coordinate accepted [m].
+MAX_LENGTH = 1e3
+
+#: Largest surface reference speed accepted [m/s].
+MAX_SPEED = 1e2
+
+#: Bounds of each coefficient of an actuator lag 1 / (1 + a1 s + a2 s^2) [s, s^2].
+LAG_BOUNDS = (1e-6, 1e3)
+
+#: Largest magnitude of a pole of an actuator lag accepted [rad/s]: a faster lag makes the
+#: closed loop so stiff that a run does not finish (``thruster_tf=(1e-9, 1e-12)`` hung).
+MAX_LAG_POLE = 1e3
+
+#: Largest gain accepted (every entry of Kp, Lambda, Kd and every scalar gain): above it a
+#: run is stiff beyond any integrator's reach (``Kd=1e300`` hung).
+MAX_GAIN = 1e9
 
 
-def _scalar(value, name: str, *, positive: bool = False, nonneg: bool = False) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError) as exc:
-        raise ParameterError(f"{name} must be a real number, got {value!r}") from exc
-    if not np.isfinite(v):
-        raise ParameterError(f"{name} must be finite, got {v}")
-    if positive and v <= 0:
-        raise ParameterError(f"{name} must be > 0, got {v}")
-    if nonneg and v < 0:
-        raise ParameterError(f"{name} must be >= 0, got {v}")
-    return v
-
-
-def _set(obj, name, value):
+def _set(obj: object, name: str, value: object) -> None:
     object.__setattr__(obj, name, value)
+
+
+def _lag(value: object, name: str) -> tuple[float, float]:
+    """A pair (a1, a2) of bounded, positive lag coefficients with poles below MAX_LAG_POLE."""
+    if not isinstance(value, (tuple, list, np.ndarray)) or np.ndim(value) != 1 or len(value) != 2:
+        raise ParameterError(f"{name} must be a pair (a1 [s], a2 [s^2]), got {shown(value)}")
+    lo, hi = LAG_BOUNDS
+    a1 = real(value[0], f"{name}[0] (a1 [s])", lo=lo, hi=hi)
+    a2 = real(value[1], f"{name}[1] (a2 [s^2])", lo=lo, hi=hi)
+    fastest = float(np.abs(np.roots([a2, a1, 1.0])).max())
+    if fastest > MAX_LAG_POLE:
+        raise ParameterError(
+            f"{name} = ({a1:g}, {a2:g}) has a pole at {fastest:.3g} rad/s; the fastest pole of "
+            f"1 / (1 + a1 s + a2 s^2) must be <= {MAX_LAG_POLE:g} rad/s"
+        )
+    return a1, a2
 
 
 @dataclass(frozen=True, eq=False)
 class Vehicle:
     """Hull, hydrodynamics and actuators of the hybrid AUV (Table 2, Eqs. 1, 13, 36-39).
 
+    Every field is checked when the vehicle is built (and again by :meth:`replace`): a
+    wrong type (a bool or a str where a number is meant, a bool, str or object array), a
+    wrong shape, NaN or inf, or a value outside the bounds below raises
+    :class:`~auvblocks.exceptions.ParameterError` naming the field, the value received and
+    what was expected. Arrays are copied and stored read-only.
+
     Attributes
     ----------
-    M : (6, 6) array
-        Mass matrix incl. added mass [kg, kg m, kg m^2]; symmetric positive definite.
-    D_lin, D_quad : (6,) array
+    M : (6, 6) ndarray
+        Mass matrix incl. added mass [kg, kg m, kg m^2]; symmetric positive definite,
+        entries at most :data:`MAX_MASS` in magnitude.
+    D_lin, D_quad : (6,) ndarray
         Linear [N s/m] and quadratic [N s^2/m^2] damping: D(nu) = diag(D_lin) +
-        diag(D_quad * |nu|).
+        diag(D_quad * |nu|); each entry in [0, :data:`MAX_FORCE`].
     L_f, L_a : float
-        Distance of the front and aft vertical thrusters from the body origin [m].
+        Distance of the front and aft vertical thrusters from the body origin [m];
+        in (0, :data:`MAX_LENGTH`].
     F_lim, M_lim : float
-        Symmetric limits of each thruster [N] and of the control surface [N m] (Eq. 36).
-    thruster_tf, surface_tf : (a1, a2)
-        Second-order actuator lags 1 / (1 + a1 s + a2 s^2) (Eqs. 37-39) [s, s^2].
+        Symmetric limits of each thruster [N] and of the control surface [N m] (Eq. 36);
+        in (0, :data:`MAX_FORCE`].
+    thruster_tf, surface_tf : tuple of float
+        Second-order actuator lags 1 / (1 + a1 s + a2 s^2) (Eqs. 37-39) as (a1 [s],
+        a2 [s^2]); each coefficient in :data:`LAG_BOUNDS` = [1e-6, 1e3] and the fastest
+        pole at most :data:`MAX_LAG_POLE` [rad/s].
     W, B : float
-        Weight and buoyancy [N], used only when restoring forces are switched on.
-    r_bg, r_bb : (3,) array
-        Centres of gravity and buoyancy [m], body frame.
+        Weight and buoyancy [N], used only when restoring forces are switched on;
+        in [0, :data:`MAX_FORCE`].
+    r_bg, r_bb : (3,) ndarray
+        Centres of gravity and buoyancy [m], body frame; each coordinate at most
+        :data:`MAX_LENGTH` in magnitude.
     surface_ref_speed : float
         Surge speed [m/s] at which the control surface has its nominal authority,
-        used only when surface authority is scaled with speed squared (flight).
+        used only when surface authority is scaled with speed squared (flight);
+        in (0, :data:`MAX_SPEED`].
+    limits : (3,) ndarray
+        Limits of [F_f, F_a, M_y] [N, N, N m] (a property).
     """
 
     M: NDArray[np.float64]
@@ -101,8 +146,8 @@ class Vehicle:
     r_bb: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
     surface_ref_speed: float = 1.0
 
-    def __post_init__(self):
-        M = _array(self.M, "Vehicle.M", (6, 6))
+    def __post_init__(self) -> None:
+        M = real_array(self.M, "Vehicle.M", (6, 6), lo=-MAX_MASS, hi=MAX_MASS)
         if not np.allclose(M, M.T, rtol=0, atol=1e-9 * max(1.0, np.abs(M).max())):
             raise ParameterError(
                 f"Vehicle.M must be symmetric, got M - M^T max {np.abs(M - M.T).max():.3g}"
@@ -114,58 +159,107 @@ class Vehicle:
             )
         _set(self, "M", M)
         for name in ("D_lin", "D_quad"):
-            a = _array(getattr(self, name), f"Vehicle.{name}", (6,))
-            if np.any(a < 0):
-                raise ParameterError(f"Vehicle.{name} must be >= 0 elementwise, got {a.tolist()}")
+            a = real_array(getattr(self, name), f"Vehicle.{name}", (6,), lo=0.0, hi=MAX_FORCE)
             _set(self, name, a)
-        for name in ("L_f", "L_a", "F_lim", "M_lim", "surface_ref_speed"):
-            _set(self, name, _scalar(getattr(self, name), f"Vehicle.{name}", positive=True))
+        bounds = {
+            "L_f": MAX_LENGTH,
+            "L_a": MAX_LENGTH,
+            "F_lim": MAX_FORCE,
+            "M_lim": MAX_FORCE,
+            "surface_ref_speed": MAX_SPEED,
+        }
+        for name, hi in bounds.items():
+            value = real(getattr(self, name), f"Vehicle.{name}", lo=0.0, lo_open=True, hi=hi)
+            _set(self, name, value)
         for name in ("W", "B"):
-            _set(self, name, _scalar(getattr(self, name), f"Vehicle.{name}", nonneg=True))
+            _set(self, name, real(getattr(self, name), f"Vehicle.{name}", lo=0.0, hi=MAX_FORCE))
         for name in ("thruster_tf", "surface_tf"):
-            tf = getattr(self, name)
-            try:
-                n = len(tuple(tf)) if not isinstance(tf, str) else -1
-            except TypeError:  # a scalar or None: not a pair
-                n = -1
-            if n != 2:
-                raise ParameterError(f"Vehicle.{name} must be (a1, a2), got {tf!r}")
-            a1, a2 = (_scalar(c, f"Vehicle.{name}", positive=True) for c in tf)
-            _set(self, name, (a1, a2))
+            _set(self, name, _lag(getattr(self, name), f"Vehicle.{name}"))
         for name in ("r_bg", "r_bb"):
-            _set(self, name, _array(getattr(self, name), f"Vehicle.{name}", (3,)))
+            a = real_array(getattr(self, name), f"Vehicle.{name}", (3,), lo=-MAX_LENGTH)
+            if np.any(a > MAX_LENGTH):
+                raise ParameterError(
+                    f"Vehicle.{name} must be <= {MAX_LENGTH:g} elementwise, got {a.tolist()}"
+                )
+            _set(self, name, a)
 
     @property
     def limits(self) -> NDArray[np.float64]:
-        """Limits of [F_f, F_a, M_y] [N, N, N m]."""
+        """(3,) ndarray: limits of [F_f, F_a, M_y] [N, N, N m]."""
         return np.array([self.F_lim, self.F_lim, self.M_lim])
 
-    def damping(self, nu) -> NDArray[np.float64]:
-        """D(nu) = diag(D_lin) + diag(D_quad * |nu|) (Table 2)."""
+    def damping(self, nu: ArrayLike) -> NDArray[np.float64]:
+        """Damping matrix D(nu) = diag(D_lin) + diag(D_quad * |nu|) (Table 2).
+
+        Parameters
+        ----------
+        nu : array_like, shape (6,)
+            Body velocity [u, v, w, p, q, r] [m/s, rad/s].
+
+        Returns
+        -------
+        (6, 6) ndarray
+            D(nu) [N s/m, N m s/rad].
+        """
+        nu = real_array(nu, "nu", (6,))
         return np.diag(self.D_lin + self.D_quad * np.abs(nu))
 
-    def replace(self, **changes) -> Vehicle:
-        """A copy with some fields changed (validated again)."""
-        return dataclasses.replace(self, **changes)
+    def replace(self, **changes: Any) -> Vehicle:
+        """A copy with some fields changed, validated again.
+
+        Parameters
+        ----------
+        **changes
+            New values of fields, by name (``F_lim=40.0``).
+
+        Returns
+        -------
+        Vehicle
+            The new vehicle; ``self`` is unchanged.
+
+        Raises
+        ------
+        ParameterError
+            If a new value is invalid, or a name is not a field of Vehicle.
+        """
+        return _replace(self, changes)
+
+
+def _replace(obj: Vehicle | Gains, changes: dict[str, Any]) -> Any:
+    names = {f.name for f in dataclasses.fields(obj)}
+    if unknown := sorted(set(changes) - names):
+        raise ParameterError(
+            f"{type(obj).__name__} has no field(s) {unknown}; its fields are {sorted(names)}"
+        )
+    return dataclasses.replace(obj, **changes)
 
 
 @dataclass(frozen=True, eq=False)
 class Gains:
     """Gains of the model-based PID (Eq. 3-4) and of the saturation terms (Eq. 30).
 
+    Every field is checked when the gains are built (and again by :meth:`replace`): a
+    wrong type, a wrong shape, NaN or inf, a negative value, or one above
+    :data:`MAX_GAIN` = 1e9 raises :class:`~auvblocks.exceptions.ParameterError` naming
+    the field, the value received and what was expected. Arrays are copied and stored
+    read-only.
+
     Attributes
     ----------
-    Kp, Lambda, Kd : (6,) array
+    Kp, Lambda, Kd : (6,) ndarray
         Diagonals of the proportional [N/m, N m/rad], Lambda [1/s] and derivative
-        [N s/m, N m s/rad] gain matrices; non-negative.
+        [N s/m, N m s/rad] gain matrices; each entry in [0, :data:`MAX_GAIN`].
     gamma : float
-        Disturbance-estimate adaptation gain of Eq. 4; >= 0.
+        Disturbance-estimate adaptation gain of Eq. 4; in [0, :data:`MAX_GAIN`].
     k_f, k_a, k_y : float
-        Weights of the exponential saturation terms (Eq. 26); >= 0.
+        Weights of the exponential saturation terms (Eq. 26); in [0, :data:`MAX_GAIN`].
     lam : float
-        Sensitivity lambda of the exponential terms [1/N^2]; > 0.
+        Sensitivity lambda of the exponential terms [1/N^2]; in (0, :data:`MAX_GAIN`].
     eps : float
-        Regularisation of s / (|s|^2 + eps) in Eq. 30 [(m/s)^2]; > 0.
+        Regularisation of s / (|s|^2 + eps) in Eq. 30 [(m/s)^2]; in
+        (0, :data:`MAX_GAIN`].
+    k : (3,) ndarray
+        Saturation weights [k_f, k_a, k_y] (a property).
     """
 
     Kp: NDArray[np.float64]
@@ -178,29 +272,53 @@ class Gains:
     lam: float = 0.1
     eps: float = 1e-6
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for name in ("Kp", "Lambda", "Kd"):
-            a = _array(getattr(self, name), f"Gains.{name}", (6,))
-            if np.any(a < 0):
-                raise ParameterError(f"Gains.{name} must be >= 0 elementwise, got {a.tolist()}")
+            a = real_array(getattr(self, name), f"Gains.{name}", (6,), lo=0.0, hi=MAX_GAIN)
             _set(self, name, a)
         for name in ("gamma", "k_f", "k_a", "k_y"):
-            _set(self, name, _scalar(getattr(self, name), f"Gains.{name}", nonneg=True))
+            _set(self, name, real(getattr(self, name), f"Gains.{name}", lo=0.0, hi=MAX_GAIN))
         for name in ("lam", "eps"):
-            _set(self, name, _scalar(getattr(self, name), f"Gains.{name}", positive=True))
+            value = real(getattr(self, name), f"Gains.{name}", lo=0.0, lo_open=True, hi=MAX_GAIN)
+            _set(self, name, value)
 
     @property
     def k(self) -> NDArray[np.float64]:
-        """Saturation weights [k_f, k_a, k_y]."""
+        """(3,) ndarray: saturation weights [k_f, k_a, k_y]."""
         return np.array([self.k_f, self.k_a, self.k_y])
 
-    def replace(self, **changes) -> Gains:
-        """A copy with some fields changed (validated again)."""
-        return dataclasses.replace(self, **changes)
+    def replace(self, **changes: Any) -> Gains:
+        """A copy with some fields changed, validated again.
+
+        Parameters
+        ----------
+        **changes
+            New values of fields, by name (``gamma=0.5``).
+
+        Returns
+        -------
+        Gains
+            The new gains; ``self`` is unchanged.
+
+        Raises
+        ------
+        ParameterError
+            If a new value is invalid, or a name is not a field of Gains.
+        """
+        return _replace(self, changes)
 
 
 def paper_vehicle() -> Vehicle:
-    """The vehicle of Table 2: C = 0, g = 0, L_f = 1 m, L_a = 1.5 m, 50 N / 30 N m."""
+    """The vehicle of Table 2 of Macatangay et al. (2023).
+
+    C = 0 and g = 0 (W = B = 0), L_f = 1 m, L_a = 1.5 m, limits 50 N and 30 N m, and
+    the actuator lags of Eqs. 37-39.
+
+    Returns
+    -------
+    Vehicle
+        A new instance each call.
+    """
     return Vehicle(
         M=PAPER_M,
         D_lin=(1.5, 7.5, 5.5, 1.0, 35.0, 40.0),
@@ -213,7 +331,15 @@ def paper_vehicle() -> Vehicle:
 
 
 def paper_gains() -> Gains:
-    """The gains of Table 2 (eps = 1e-6 is this toolkit's regularisation, not the paper's)."""
+    """The controller gains of Table 2 of Macatangay et al. (2023).
+
+    ``eps = 1e-6`` is this toolkit's regularisation, not the paper's.
+
+    Returns
+    -------
+    Gains
+        A new instance each call.
+    """
     return Gains(
         Kp=(0.0, 0.0, 1.0, 0.0, 10.0, 0.0),
         Lambda=(0.0, 0.0, 0.01, 0.0, 1.0, 0.0),
