@@ -76,6 +76,7 @@ def real(
     lo: float | None = None,
     lo_open: bool = False,
     hi: float | None = None,
+    finite: bool = True,
 ) -> float:
     """Check that a value is one finite real number, optionally within bounds.
 
@@ -94,6 +95,8 @@ def real(
         If True, ``value`` must be strictly greater than ``lo`` (default: ``>= lo``).
     hi : float, optional
         Upper bound (inclusive); None (default) for none.
+    finite : bool, optional
+        If False, NaN and inf pass (and propagate through pure functions); default True.
 
     Returns
     -------
@@ -116,7 +119,7 @@ def real(
         v = float(value)
     except (TypeError, ValueError, OverflowError) as exc:
         raise ParameterError(f"{name} must be a real number, got {shown(value)}") from exc
-    if not math.isfinite(v):
+    if finite and not math.isfinite(v):
         raise ParameterError(f"{name} must be finite, got {v}")
     if lo is not None and (v <= lo if lo_open else v < lo):
         raise ParameterError(f"{name} must be {'>' if lo_open else '>='} {lo:g}, got {v}")
@@ -132,6 +135,7 @@ def real_array(
     *,
     lo: float | None = None,
     hi: float | None = None,
+    finite: bool = True,
 ) -> NDArray[np.float64]:
     """Check that a value is an array of finite real numbers of a given shape.
 
@@ -148,6 +152,8 @@ def real_array(
         The required shape.
     lo, hi : float, optional
         Inclusive elementwise bounds; None (default) for none.
+    finite : bool, optional
+        If False, NaN and inf entries pass; default True.
 
     Returns
     -------
@@ -159,7 +165,7 @@ def real_array(
     ParameterError
         Naming the argument, the value received and what was expected.
     """
-    expected = f"an array of finite real numbers with shape {shape}"
+    expected = f"an array of {'finite ' if finite else ''}real numbers with shape {shape}"
     if isinstance(value, (str, bytes)):
         raise ParameterError(f"{name} must be {expected}, got {shown(value)}")
     try:
@@ -173,7 +179,7 @@ def real_array(
     if raw.shape != shape:
         raise ParameterError(f"{name} must be {expected}, got shape {raw.shape}")
     a = np.array(raw, dtype=np.float64, copy=True)
-    if not np.all(np.isfinite(a)):
+    if finite and not np.all(np.isfinite(a)):
         raise ParameterError(f"{name} must be {expected}, got {a.tolist()}")
     if lo is not None and np.any(a < lo):
         raise ParameterError(f"{name} must be >= {lo:g} elementwise, got {a.tolist()}")

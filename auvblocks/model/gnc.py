@@ -3,7 +3,9 @@
 Names follow Fossen (2021), *Handbook of Marine Craft Hydrodynamics and Motion
 Control*, 2nd ed.; book equation numbers are given in each docstring. Angles in
 [rad], lengths in [m], forces in [N], moments in [N m]. Nothing here imports
-python-control, and no function mutates its arguments.
+python-control, and no function mutates its arguments. Arguments of the wrong type or
+shape raise :class:`~auvblocks.exceptions.ParameterError`; NaN and inf propagate to the
+result, as in numpy (a diverging simulation is reported by the simulator).
 """
 
 from __future__ import annotations
@@ -34,8 +36,13 @@ PITCH_SINGULARITY_TOL = 1e-9
 
 
 def _vec(a: ArrayLike, n: int, name: str) -> NDArray[np.float64]:
-    """``a`` as a float64 vector of shape (n,): real, finite, else ParameterError."""
-    return np.array(real_array(a, name, (n,)))
+    """``a`` as a writable float64 vector of shape (n,); NaN propagates."""
+    return np.array(real_array(a, name, (n,), finite=False))
+
+
+def _num(value: float, name: str) -> float:
+    """``value`` as a float (not a bool, str or array); NaN propagates."""
+    return real(value, name, finite=False)
 
 
 def _check_pitch(theta: float) -> float:
@@ -77,7 +84,7 @@ def Rzyx(phi: float, theta: float, psi: float) -> NDArray[np.float64]:
     (3, 3) ndarray
         R(phi, theta, psi), orthogonal with determinant 1.
     """
-    return _k.Rzyx(real(phi, "phi"), real(theta, "theta"), real(psi, "psi"))
+    return _k.Rzyx(_num(phi, "phi"), _num(theta, "theta"), _num(psi, "psi"))
 
 
 def Tzyx(phi: float, theta: float) -> NDArray[np.float64]:
@@ -98,7 +105,7 @@ def Tzyx(phi: float, theta: float) -> NDArray[np.float64]:
     SingularityError
         If |theta| = 90 deg.
     """
-    phi, theta = real(phi, "phi"), real(theta, "theta")
+    phi, theta = _num(phi, "phi"), _num(theta, "theta")
     _check_pitch(theta)
     return _k.Tzyx(phi, theta)
 
@@ -116,7 +123,7 @@ def Tzyx_inv(phi: float, theta: float) -> NDArray[np.float64]:
     (3, 3) ndarray
         T^-1 with [p, q, r] = T^-1 [phi, theta, psi]_dot.
     """
-    return _k.Tzyx_inv(real(phi, "phi"), real(theta, "theta"))
+    return _k.Tzyx_inv(_num(phi, "phi"), _num(theta, "theta"))
 
 
 def J(eta: ArrayLike) -> NDArray[np.float64]:
@@ -242,7 +249,7 @@ def m2c(M: ArrayLike, nu: ArrayLike) -> NDArray[np.float64]:
     (6, 6) ndarray
         C(nu) [kg/s, kg m/s, kg m^2/s].
     """
-    M = np.array(real_array(M, "M", (6, 6)))
+    M = np.array(real_array(M, "M", (6, 6), finite=False))
     nu = _vec(nu, 6, "nu")
     return _k.m2c(M, nu)
 
@@ -268,4 +275,4 @@ def gvect(
     """
     r_bg = _vec(r_bg, 3, "r_bg")
     r_bb = _vec(r_bb, 3, "r_bb")
-    return _k.gvect(real(W, "W"), real(B, "B"), real(theta, "theta"), real(phi, "phi"), r_bg, r_bb)
+    return _k.gvect(_num(W, "W"), _num(B, "B"), _num(theta, "theta"), _num(phi, "phi"), r_bg, r_bb)
