@@ -10,7 +10,8 @@ properties a class defines, must have
   entries ``a, b : float`` are fine; ``*args``/``**kwargs`` may be documented under their
   own name or any ``*name``/``**name``); for a class, the ``__init__`` it defines is
   documented in the class docstring or in ``__init__``'s own; for a dataclass, the
-  Attributes section names exactly its fields;
+  Attributes (or Parameters) section names every field, and nothing that is neither a
+  field nor a member;
 * a Returns (or Yields) section when it returns something (``-> None`` and ``__init__``
   return nothing; a property is documented like an attribute and needs none);
 * a type hint on every parameter except ``self``/``cls``, and a return annotation (except
@@ -232,9 +233,11 @@ def test_documented_parameters_match_the_signature(qualname, kind, obj, owner):
     if kind == "class":
         if dataclasses.is_dataclass(obj):
             fields = {f.name for f in dataclasses.fields(obj) if not f.name.startswith("_")}
-            documented = _names(parsed["Attributes"])
+            # numpydoc documents a dataclass's fields as Attributes or, being the
+            # parameters of the generated __init__, as Parameters: either will do.
+            documented = _names(parsed["Attributes"]) | _names(parsed["Parameters"])
             if missing := sorted(fields - documented):
-                problems.append(f"fields missing from Attributes {missing}")
+                problems.append(f"fields missing from Attributes (or Parameters) {missing}")
             if extra := sorted(documented - fields - set(vars(obj))):
                 problems.append(f"Attributes that are neither fields nor members {extra}")
         elif (init := _init_of(obj)) is not None:
