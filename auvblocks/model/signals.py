@@ -46,6 +46,25 @@ HEALTH = ("health_f", "health_a", "health_y")
 DELTA_SIGNAL = "delta"
 MAIN_THRUST = "X_main"
 
+
+def _units() -> dict[str, str]:
+    force = {"X": "N", "Y": "N", "Z": "N", "K": "N m", "M": "N m", "N": "N m"}
+    units = dict.fromkeys(("x", "y", "z"), "m") | dict.fromkeys(("phi", "theta", "psi"), "rad")
+    units |= dict.fromkeys(("u", "v", "w"), "m/s") | dict.fromkeys(("p", "q", "r"), "rad/s")
+    for prefix in ("tau", "tauc", "Delta"):
+        units |= {f"{prefix}_{d}": force[d] for d in DOF}
+    units |= {"u_f": "N", "u_a": "N", "u_y": "N m", "F_f": "N", "F_a": "N", "M_y": "N m"}
+    units |= {"F_f_dot": "N/s", "F_a_dot": "N/s", "M_y_dot": "N m/s"}
+    units |= dict.fromkeys(HEALTH, "-") | {DELTA_SIGNAL: "-", MAIN_THRUST: "N"}
+    for e in ETA:
+        unit = units[e]
+        units |= {f"{e}_d": unit, f"{e}_d_dot": f"{unit}/s", f"{e}_d_ddot": f"{unit}/s^2"}
+    return units
+
+
+#: Signal name -> unit, as in the table above (SI; angles in rad, "-" for pure numbers).
+UNITS: dict[str, str] = _units()
+
 __all__ = [
     "ETA",
     "NU",
@@ -63,4 +82,5 @@ __all__ = [
     "HEALTH",
     "DELTA_SIGNAL",
     "MAIN_THRUST",
+    "UNITS",
 ]
