@@ -1,13 +1,36 @@
-"""Figures in the style of the paper's Figures 6-11 (errors and actuator outputs)."""
+"""Time-response figures: a scope of named signals and the paper's Figures 6-11.
+
+Every figure is a :class:`matplotlib.figure.Figure` made through the object API:
+no pyplot state, no backend switched, nothing shown. In a notebook the figure
+displays as the cell's value; elsewhere save it with ``fig.savefig``.
+"""
 
 from __future__ import annotations
 
-import matplotlib.pyplot as plt
+from collections.abc import Mapping, Sequence
+from typing import NamedTuple
+
+import control as ct
 import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from numpy.typing import NDArray
 
-from ..sim.metrics import DEPTH_BAND_M, PITCH_BAND_DEG, signal
+from ..exceptions import ParameterError, SignalError
+from ..model.signals import HEALTH, UNITS
+from ..sim.metrics import DEPTH_BAND_M, PITCH_BAND_DEG
 
-__all__ = ["plot_errors", "plot_actuators", "paper_figures", "FIGURES"]
+__all__ = [
+    "FIGURES",
+    "ZOOM_S",
+    "FaultOnset",
+    "fault_onsets",
+    "signal_data",
+    "plot_signals",
+    "plot_errors",
+    "plot_actuators",
+    "paper_figures",
+]
 
 #: Figure number -> (kind, scenario names, caption), as in the paper.
 FIGURES = {
@@ -44,79 +67,346 @@ FIGURES = {
     ),
 }
 
+#: The window of the zoomed panels beside the full run [s].
+ZOOM_S = (0.0, 70.0)
+
 _STYLE = {
-    "baseline_none": dict(color="k", ls="-"),
-    "baseline_aft": dict(color="tab:blue", ls="-"),
-    "baseline_surface": dict(color="tab:green", ls="-"),
-    "proposed_aft": dict(color="tab:orange", ls="--"),
-    "proposed_surface": dict(color="tab:red", ls="--"),
+    "baseline_none": {"color": "k", "ls": "-"},
+    "baseline_aft": {"color": "tab:blue", "ls": "-"},
+    "baseline_surface": {"color": "tab:green", "ls": "-"},
+    "proposed_aft": {"color": "tab:orange", "ls": "--"},
+    "proposed_surface": {"color": "tab:red", "ls": "--"},
 }
 
+# actuator suffix / scenario fault name -> what failed; onset line styles
+_ACTUATOR_NAMES = {"f": "front thruster", "a": "aft thruster", "y": "control surface"}
+_FAULT_ACTUATOR = {"aft": "aft thruster", "surface": "control surface"}
+_ONSET_STYLE = {
+    "front thruster": {"color": "tab:gray", "ls": (0, (5, 2, 1, 2))},
+    "aft thruster": {"color": "tab:purple", "ls": ":"},
+    "control surface": {"color": "tab:brown", "ls": "-."},
+}
+_DEGREES = {"rad": "deg", "rad/s": "deg/s", "rad/s^2": "deg/s^2"}
 
-def _fault_lines(ax, responses):
-    for name, r in responses.items():
-        sc = getattr(r, "scenario", None)
-        if sc is not None and sc.fault is not None:
-            ax.axvline(
-                sc.fault_time, color=_STYLE.get(name, {}).get("color", "0.5"), lw=0.8, ls=":"
-            )
+
+class FaultOnset(NamedTuple):
+    """A fault onset.
+
+    Attributes
+    ----------
+    time : float
+        Onset time [s].
+    actuator : str
+        What failed: ``"aft thruster"``, ``"control surface"`` or ``"front thruster"``.
+    """
+
+    time: float
+    actuator: str
+
+    @property
+    def label(self) -> str:
+        """Legend text, e.g. ``"fault onset: aft thruster, t = 50 s"``."""
+        return f"fault onset: {self.actuator}, t = {self.time:g} s"
 
 
-def plot_errors(responses: dict, *, title: str = "", fig=None):
-    """Depth error z - z_d [m] and pitch error [deg] against time, one line per response."""
-    fig = fig or plt.figure(figsize=(9, 6))
-    ax_z, ax_t = fig.subplots(2, 1, sharex=True)
-    for name, r in responses.items():
-        st = _STYLE.get(name, {})
-        ax_z.plot(r.time, signal(r, "z") - signal(r, "z_d"), label=name, lw=1.2, **st)
-        ax_t.plot(
-            r.time, np.degrees(signal(r, "theta") - signal(r, "theta_d")), label=name, lw=1.2, **st
-        )
-    for ax, band, unit in (
-        (ax_z, DEPTH_BAND_M, "depth error (m)"),
-        (ax_t, PITCH_BAND_DEG, "pitch error (deg)"),
-    ):
-        ax.axhspan(-band, band, color="0.85", zorder=0)
-        ax.set_ylabel(unit)
+def _labels(resp: ct.TimeResponseData, kind: str) -> list[str]:
+    return list(getattr(resp, f"{kind}_labels", None) or [])
+
+
+def signal_data(resp: ct.TimeResponseData, name: str) -> NDArray[np.float64]:
+    """One named signal of a response: an output, else a state, else an input.
+
+    Parameters
+    ----------
+    resp : ct.TimeResponseData
+        A response with labelled signals.
+    name : str
+        Signal name.
+
+    Returns
+    -------
+    ndarray
+        The samples, one per entry of ``resp.time``.
+
+    Raises
+    ------
+    SignalError
+        If the response has no signal of that name.
+    """
+    for kind, data in (("output", resp.outputs), ("state", resp.states), ("input", resp.inputs)):
+        labels = _labels(resp, kind)
+        if name in labels and data is not None:
+            return np.atleast_2d(np.asarray(data, dtype=float))[labels.index(name)]
+    raise SignalError(f"response has no signal {name!r}; outputs are {_labels(resp, 'output')}")
+
+
+def fault_onsets(resp: ct.TimeResponseData) -> list[FaultOnset]:
+    """The fault onsets of a response.
+
+    Parameters
+    ----------
+    resp : ct.TimeResponseData
+        A response from :func:`auvblocks.simulate` (which attaches its ``scenario``)
+        or any response with ``health_*`` outputs.
+
+    Returns
+    -------
+    list of FaultOnset
+        From ``resp.scenario`` when present (empty for a fault-free scenario); else
+        the first time each ``health_*`` output falls below 0.5 after being healthy.
+    """
+    sc = getattr(resp, "scenario", None)
+    if sc is not None:
+        fault = getattr(sc, "fault", None)
+        if fault is None:
+            return []
+        return [FaultOnset(float(sc.fault_time), _FAULT_ACTUATOR.get(fault, str(fault)))]
+    out = []
+    t = np.asarray(resp.time, dtype=float)
+    for h in HEALTH:
+        if h not in _labels(resp, "output"):
+            continue
+        ok = signal_data(resp, h) >= 0.5
+        falls = np.nonzero(ok[:-1] & ~ok[1:])[0]
+        if falls.size:
+            out.append(FaultOnset(float(t[falls[0] + 1]), _ACTUATOR_NAMES[h.split("_")[1]]))
+    return sorted(out)
+
+
+def _mark_onsets(ax: Axes, onsets: Sequence[FaultOnset]) -> None:
+    for onset in dict.fromkeys(onsets):  # one line per distinct onset
+        st = _ONSET_STYLE.get(onset.actuator, {"color": "0.4", "ls": ":"})
+        ax.axvline(onset.time, lw=1.4, label=onset.label, zorder=1, **st)
+
+
+def _scaled(name: str, y: NDArray, degrees: bool) -> tuple[NDArray, str]:
+    unit = UNITS.get(name, "")
+    if degrees and unit in _DEGREES:
+        return np.degrees(y), _DEGREES[unit]
+    return y, unit
+
+
+def plot_signals(
+    resp: ct.TimeResponseData,
+    signals: Sequence[str],
+    *,
+    degrees: bool = True,
+    onsets: Sequence[FaultOnset] | None = None,
+    title: str = "",
+    fig: Figure | None = None,
+) -> Figure:
+    """A scope: named signals of a response against time, one axis each.
+
+    Parameters
+    ----------
+    resp : ct.TimeResponseData
+        The response (outputs, states or inputs are looked up by name).
+    signals : sequence of str
+        Signal names, e.g. ``["z", "theta", "F_f"]``.
+    degrees : bool
+        Show angles and angular rates in degrees (the label says so).
+    onsets : sequence of FaultOnset, optional
+        Fault onsets to mark; default :func:`fault_onsets` of ``resp``.
+    title : str
+        Figure title.
+    fig : matplotlib.figure.Figure, optional
+        Figure to draw into (it should be empty); default a new one.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axis per signal, labelled ``name [unit]`` from
+        :data:`auvblocks.model.signals.UNITS`; each fault onset a vertical line
+        named in the legend.
+
+    Raises
+    ------
+    ParameterError
+        If ``signals`` is empty or a string.
+    SignalError
+        If a signal is not in the response.
+    """
+    if isinstance(signals, str) or not signals:
+        raise ParameterError(f"signals must be a non-empty sequence of names, got {signals!r}")
+    onsets = fault_onsets(resp) if onsets is None else list(onsets)
+    data = [(name, *_scaled(name, signal_data(resp, name), degrees)) for name in signals]
+    if fig is None:
+        fig = Figure(figsize=(10, 2.2 + 1.8 * len(signals)), layout="constrained")
+    axes = fig.subplots(len(signals), 1, sharex=True, squeeze=False)[:, 0]
+    for ax, (name, y, unit) in zip(axes, data, strict=True):
+        ax.plot(resp.time, y, lw=1.3, label=name)
+        _mark_onsets(ax, onsets)
+        ax.set_ylabel(f"{name} [{unit}]" if unit else name)
         ax.grid(alpha=0.3)
-        _fault_lines(ax, responses)
-    ax_z.legend(fontsize=8)
-    ax_t.set_xlabel("t (s)")
+        ax.legend(fontsize=8, loc="best")
+    axes[-1].set_xlabel("t [s]")
     if title:
-        fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
+        fig.suptitle(title, fontsize=11)
     return fig
 
 
-def plot_actuators(responses: dict, *, title: str = "", fig=None):
-    """Actuator outputs F_f, F_a [N] and M_y [N m] against time."""
-    fig = fig or plt.figure(figsize=(9, 7))
-    axes = fig.subplots(3, 1, sharex=True)
-    for name, r in responses.items():
-        st = _STYLE.get(name, {})
-        for ax, sig in zip(axes, ("F_f", "F_a", "M_y"), strict=False):
-            ax.plot(r.time, signal(r, sig), label=name, lw=1.2, **st)
-    for ax, lab in zip(
-        axes,
-        ("front thrust F_f (N)", "aft thrust F_a (N)", "surface moment M_y (N m)"),
-        strict=False,
-    ):
-        ax.set_ylabel(lab)
+def _zoom_limits(ax: Axes, window: tuple[float, float]) -> None:
+    """x limits to ``window`` and y limits to the data inside it."""
+    lo = hi = None
+    for line in ax.get_lines():
+        x = np.asarray(line.get_xdata(), dtype=float)
+        y = np.asarray(line.get_ydata(), dtype=float)
+        inside = y[(x >= window[0]) & (x <= window[1]) & np.isfinite(y)]
+        if inside.size:
+            lo = inside.min() if lo is None else min(lo, inside.min())
+            hi = inside.max() if hi is None else max(hi, inside.max())
+    ax.set_xlim(*window)
+    if lo is not None:
+        pad = 0.05 * (hi - lo) if hi > lo else max(abs(hi), 1.0) * 0.05
+        ax.set_ylim(lo - pad, hi + pad)
+
+
+def _panels(fig: Figure | None, rows: int, zoom, size) -> tuple[Figure, NDArray]:
+    """A figure with ``rows`` x (full run [, zoom]) axes."""
+    if fig is None:
+        fig = Figure(figsize=size, layout="constrained")
+    if zoom is None:
+        return fig, fig.subplots(rows, 1, sharex=True, squeeze=False)
+    return fig, fig.subplots(
+        rows, 2, sharex="col", squeeze=False, gridspec_kw={"width_ratios": (2, 1)}
+    )
+
+
+def _window(responses: Mapping[str, ct.TimeResponseData], zoom) -> tuple[float, float] | None:
+    if zoom is None:
+        return None
+    end = max((float(np.asarray(r.time)[-1]) for r in responses.values()), default=zoom[1])
+    return (float(zoom[0]), min(float(zoom[1]), end))
+
+
+def _finish(fig: Figure, axes: NDArray, responses, window, title: str) -> None:
+    for ax in axes[:, 1] if window is not None else ():
+        _zoom_limits(ax, window)  # before the onset lines, whose y data are axes fractions
+    onsets = sorted(o for r in responses.values() for o in fault_onsets(r))
+    for ax in axes.flat:
+        _mark_onsets(ax, onsets)
         ax.grid(alpha=0.3)
-        _fault_lines(ax, responses)
-    axes[0].legend(fontsize=8)
-    axes[-1].set_xlabel("t (s)")
+    axes[0, 0].set_title("full run", fontsize=10)
+    if window is not None:
+        axes[0, 1].set_title(f"zoom {window[0]:g}–{window[1]:g} s", fontsize=10)
+        axes[-1, 1].set_xlabel("t [s]")
+    axes[-1, 0].set_xlabel("t [s]")
+    axes[0, 0].legend(fontsize=8, loc="best")
     if title:
         fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
+
+
+def plot_errors(
+    responses: Mapping[str, ct.TimeResponseData],
+    *,
+    title: str = "",
+    zoom: tuple[float, float] | None = ZOOM_S,
+    fig: Figure | None = None,
+) -> Figure:
+    """Depth error z − z_d [m] and pitch error θ − θ_d [deg] against time.
+
+    Parameters
+    ----------
+    responses : mapping of str to ct.TimeResponseData
+        Scenario name -> response; one line each (the paper's scenarios have
+        fixed styles).
+    title : str
+        Figure title.
+    zoom : (float, float) or None
+        Window [s] of the zoomed panels beside the full run; None for none.
+    fig : matplotlib.figure.Figure, optional
+        Figure to draw into (it should be empty); default a new one.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Rows: depth error, pitch error; columns: full run and zoom. The grey bands
+        are the settling bands; the fault onsets are vertical lines in the legend.
+    """
+    fig, axes = _panels(fig, 2, zoom, (12, 6.5))
+    for name, r in responses.items():
+        st = _STYLE.get(name, {})
+        e_z = signal_data(r, "z") - signal_data(r, "z_d")
+        e_t = np.degrees(signal_data(r, "theta") - signal_data(r, "theta_d"))
+        for ax_z, ax_t in zip(axes[0], axes[1], strict=True):
+            ax_z.plot(r.time, e_z, label=name, lw=1.2, **st)
+            ax_t.plot(r.time, e_t, label=name, lw=1.2, **st)
+    for row, band, label in (
+        (0, DEPTH_BAND_M, "z − z_d [m]"),
+        (1, PITCH_BAND_DEG, "θ − θ_d [deg]"),
+    ):
+        for ax in axes[row]:
+            ax.axhspan(-band, band, color="0.88", zorder=0)
+        axes[row, 0].set_ylabel(label)
+    _finish(fig, axes, responses, _window(responses, zoom), title)
     return fig
 
 
-def paper_figures(responses: dict, *, suffix: str = "") -> dict:
-    """Figures 6-11 from the five paper scenarios' responses, keyed ``"fig6"`` ... ``"fig11"``."""
+def plot_actuators(
+    responses: Mapping[str, ct.TimeResponseData],
+    *,
+    title: str = "",
+    zoom: tuple[float, float] | None = ZOOM_S,
+    fig: Figure | None = None,
+) -> Figure:
+    """Actuator outputs F_f, F_a [N] and M_y [N m] against time.
+
+    Parameters
+    ----------
+    responses : mapping of str to ct.TimeResponseData
+        Scenario name -> response; one line each.
+    title : str
+        Figure title.
+    zoom : (float, float) or None
+        Window [s] of the zoomed panels beside the full run; None for none.
+    fig : matplotlib.figure.Figure, optional
+        Figure to draw into (it should be empty); default a new one.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Rows: F_f, F_a, M_y; columns: full run and zoom; fault onsets in the legend.
+    """
+    fig, axes = _panels(fig, 3, zoom, (12, 8))
+    signals = ("F_f", "F_a", "M_y")
+    for name, r in responses.items():
+        st = _STYLE.get(name, {})
+        for row, sig in enumerate(signals):
+            for ax in axes[row]:
+                ax.plot(r.time, signal_data(r, sig), label=name, lw=1.2, **st)
+    labels = ("front thrust F_f [N]", "aft thrust F_a [N]", "surface moment M_y [N m]")
+    for row, label in enumerate(labels):
+        axes[row, 0].set_ylabel(label)
+    _finish(fig, axes, responses, _window(responses, zoom), title)
+    return fig
+
+
+def paper_figures(
+    responses: Mapping[str, ct.TimeResponseData],
+    *,
+    suffix: str = "",
+    zoom: tuple[float, float] | None = ZOOM_S,
+) -> dict[str, Figure]:
+    """Figures 6-11 from the five paper scenarios' responses.
+
+    Parameters
+    ----------
+    responses : mapping of str to ct.TimeResponseData
+        Responses keyed by the paper's scenario names (``baseline_aft`` ...);
+        missing ones are left out of the figures.
+    suffix : str
+        Appended to each figure's title.
+    zoom : (float, float) or None
+        Window [s] of the zoomed panels; None for none.
+
+    Returns
+    -------
+    dict of str to matplotlib.figure.Figure
+        Keyed ``"fig6"`` ... ``"fig11"``.
+    """
     figs = {}
     for num, (kind, names, caption) in FIGURES.items():
         sel = {n: responses[n] for n in names if n in responses}
         plot = plot_errors if kind == "errors" else plot_actuators
-        figs[f"fig{num}"] = plot(sel, title=f"Figure {num}{suffix}: {caption}")
+        figs[f"fig{num}"] = plot(sel, title=f"Figure {num}{suffix}: {caption}", zoom=zoom)
     return figs

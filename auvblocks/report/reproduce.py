@@ -9,12 +9,17 @@ up in ``analysis/proposed_pitch.md``.
 
 from __future__ import annotations
 
+import argparse
 import json
 import time
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
+
+import control as ct
 
 from ..blocks.actuators import ACTUATOR_MODELS
-from ..sim.metrics import paper_metrics
+from ..sim.metrics import PaperMetrics, paper_metrics
 from ..sim.simulate import paper_scenarios, simulate
 
 __all__ = [
@@ -78,9 +83,34 @@ METRIC_LABELS = {
 
 
 def run_scenarios(
-    actuator_model: str = "filter_then_saturate", *, names=None, verbose=False, **scenario_kwargs
-):
-    """Simulate the paper's scenarios; returns (responses, metrics, runs) dicts by name."""
+    actuator_model: str = "filter_then_saturate",
+    *,
+    names: Sequence[str] | None = None,
+    verbose: bool = False,
+    **scenario_kwargs: Any,
+) -> tuple[dict[str, ct.TimeResponseData], dict[str, PaperMetrics], dict[str, dict]]:
+    """Simulate the paper's scenarios.
+
+    Parameters
+    ----------
+    actuator_model : str
+        Actuator reading of every scenario.
+    names : sequence of str, optional
+        Scenario names (default all five of :func:`auvblocks.paper_scenarios`).
+    verbose : bool
+        Print one line per scenario.
+    **scenario_kwargs
+        Passed to :func:`auvblocks.paper_scenarios`.
+
+    Returns
+    -------
+    responses : dict
+        Name -> response.
+    metrics : dict
+        Name -> :class:`~auvblocks.sim.metrics.PaperMetrics`.
+    runs : dict
+        Name -> wall time, right-hand-side evaluations and solver settings.
+    """
     scenarios = paper_scenarios(actuator_model, **scenario_kwargs)
     names = list(scenarios) if names is None else list(names)
     responses, metrics, runs = {}, {}, {}
@@ -115,8 +145,21 @@ def _diff(a, b):
     return f"{a - b:+.1f}"
 
 
-def format_tables(metrics: dict, actuator_model: str) -> str:
-    """Tables 3 and 4 with computed values, the paper's and (computed - paper)."""
+def format_tables(metrics: Mapping[str, PaperMetrics], actuator_model: str) -> str:
+    """Tables 3 and 4 with computed values, the paper's and (computed - paper).
+
+    Parameters
+    ----------
+    metrics : mapping of str to PaperMetrics
+        Metrics by scenario name (missing scenarios print "never").
+    actuator_model : str
+        The reading, named in the table titles.
+
+    Returns
+    -------
+    str
+        The two tables as fixed-width text, and the fault-free baseline's metrics.
+    """
     out = []
     for table, fault in (
         ("Table 3: aft-thruster failure at t = 50 s", "aft"),
@@ -143,19 +186,43 @@ def format_tables(metrics: dict, actuator_model: str) -> str:
     return "\n".join(out)
 
 
+def _write_figures(responses, outdir: Path, reading: str, main: bool) -> None:
+    from .plotting import paper_figures
+
+    suffix = "" if main else f"_{reading}"
+    for key, fig in paper_figures(responses, suffix=f" [{reading}]").items():
+        fig.savefig(outdir / f"{key}{suffix}.png", dpi=110)
+
+
 def reproduce(
     out: str | Path | None = "out",
     *,
-    readings=ACTUATOR_MODELS,
-    figures=True,
-    verbose=True,
-    **scenario_kwargs,
+    readings: Sequence[str] = ACTUATOR_MODELS,
+    figures: bool = True,
+    verbose: bool = True,
+    **scenario_kwargs: Any,
 ) -> dict:
     """Run the reproduction; print tables, write metrics.json and Figures 6-11 to ``out``.
 
-    Returns the JSON document written. The first reading in ``readings`` is the
-    main one: its metrics are under ``"scenarios"``; every reading's are under
-    ``"readings"``.
+    Parameters
+    ----------
+    out : str or Path or None
+        Output folder (created); None writes nothing.
+    readings : sequence of str
+        Actuator readings to run; the first is the main one.
+    figures : bool
+        Write Figures 6-11 (PNG) for each reading.
+    verbose : bool
+        Print progress and the tables.
+    **scenario_kwargs
+        Passed to :func:`auvblocks.paper_scenarios`.
+
+    Returns
+    -------
+    dict
+        The JSON document written: the main reading's metrics under
+        ``"scenarios"``, every reading's under ``"readings"``, the runs' costs
+        under ``"runs"``.
     """
     start = time.perf_counter()
     doc: dict = {
@@ -178,35 +245,37 @@ def reproduce(
         if k == 0:
             doc["scenarios"] = table
         if verbose:
-            print()
-            print(format_tables(metrics, reading))
-            print()
+            print(f"\n{format_tables(metrics, reading)}\n")
         if figures and outdir is not None:
-            import matplotlib.pyplot as plt
-
-            from ..report.plotting import paper_figures
-
-            suffix = "" if k == 0 else f"_{reading}"
-            for key, fig in paper_figures(responses, suffix=f" [{reading}]").items():
-                fig.savefig(outdir / f"{key}{suffix}.png", dpi=110)
-                plt.close(fig)
+            _write_figures(responses, outdir, reading, main=k == 0)
     doc["total_wall_time_s"] = round(time.perf_counter() - start, 2)
     if outdir is not None:
         (outdir / "metrics.json").write_text(json.dumps(doc, indent=2))
     if verbose:
-        print(
-            f"The proposed controller's pitch metrics do not reproduce the paper's; "
-            f"why is written up in {REPORT}."
-        )
-        if outdir is not None:
-            print(
-                f"Wrote {outdir / 'metrics.json'} and Figures 6-11 to {outdir}/ "
-                f"in {doc['total_wall_time_s']:.1f} s."
-            )
+        _print_summary(outdir, doc)
     return doc
 
 
-def add_arguments(parser) -> None:
+def _print_summary(outdir: Path | None, doc: dict) -> None:
+    print(
+        f"The proposed controller's pitch metrics do not reproduce the paper's; "
+        f"why is written up in {REPORT}."
+    )
+    if outdir is not None:
+        print(
+            f"Wrote {outdir / 'metrics.json'} and Figures 6-11 to {outdir}/ "
+            f"in {doc['total_wall_time_s']:.1f} s."
+        )
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the options of ``auvblocks reproduce`` to ``parser``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The sub-command's parser.
+    """
     parser.add_argument("--out", default="out", help="output folder (default: out)")
     parser.add_argument(
         "--reading",
@@ -217,10 +286,19 @@ def add_arguments(parser) -> None:
     parser.add_argument("--no-figures", action="store_true", help="skip Figures 6-11")
 
 
-def run(args) -> int:
-    import matplotlib
+def run(args: argparse.Namespace) -> int:
+    """Run the reproduction with the parsed options.
 
-    matplotlib.use("Agg")
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed options of :func:`add_arguments`.
+
+    Returns
+    -------
+    int
+        Exit status 0.
+    """
     readings = tuple(args.reading) if args.reading else ACTUATOR_MODELS
     reproduce(args.out, readings=readings, figures=not args.no_figures)
     return 0
