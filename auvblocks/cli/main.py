@@ -19,7 +19,7 @@ COMMANDS = {
         "run the paper's five scenarios; Tables 3-4, Figs 6-11",
     ),
     "margins": (
-        "auvblocks.report.margins",
+        "auvblocks.report.margins_cli",
         "linear margin report at hover and flight operating points",
     ),
     "sweep": ("auvblocks.campaign.sweep", "fault campaigns and Monte Carlo on an Executor"),

@@ -1,0 +1,485 @@
+"""The margin matrix as data: operating point x fault state x loop x controller.
+
+:func:`margin_report` trims the closed loop at hover and at flight speeds, in
+each fault state, cuts it at each loop and measures the margins
+(:mod:`auvblocks.linear.analysis`). The result, a :class:`MarginReport`, holds
+plain numbers and strings (and, for the figures, the loop transfers); its rows
+are JSON-able through :meth:`MarginRow.to_dict`. Rendering lives in
+:mod:`auvblocks.report.render`, figures in :mod:`auvblocks.report.margin_figures`,
+files in :mod:`auvblocks.report.files`.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field, fields
+
+import control as ct
+import numpy as np
+
+from .._checks import choice, real
+from ..blocks.actuators import ACTUATOR_MODELS
+from ..blocks.allocation import SURFACE_AUTHORITY_OPTIONS, fault_state
+from ..blocks.controllers import CONTROLLERS
+from ..blocks.plant import CORIOLIS_OPTIONS
+from ..exceptions import ParameterError
+from ..linear import analysis as lin
+from ..model.params import paper_vehicle
+
+__all__ = [
+    "JSON_KEYS",
+    "MARGIN_FIELDS",
+    "IDENTICAL_RTOL",
+    "MarginRow",
+    "MarginReport",
+    "margin_report",
+    "point_label",
+]
+
+#: Keys of each row of the JSON report, in order.
+JSON_KEYS = (
+    "operating_point",
+    "speed",
+    "fault",
+    "loop",
+    "controller",
+    "gain_margin_db",
+    "phase_margin_deg",
+    "gain_crossover_rad_s",
+    "phase_crossover_rad_s",
+    "delay_margin_s",
+    "disk_margin",
+    "peak_sensitivity",
+)
+
+#: The numeric fields of :class:`auvblocks.linear.analysis.LoopMargins` compared when
+#: deciding whether two controllers' margins are identical.
+MARGIN_FIELDS = tuple(f.name for f in fields(lin.LoopMargins) if f.name not in ("stable", "note"))
+
+#: Relative tolerance under which two controllers' margins count as identical.
+IDENTICAL_RTOL = 1e-9
+
+# Classical margins a MIMO loop does not have.
+_CLASSICAL = (
+    "gain_margin_db",
+    "phase_margin_deg",
+    "gain_crossover_rad_s",
+    "phase_crossover_rad_s",
+    "delay_margin_s",
+)
+# Margins that need a gain crossover (|L| = 1) or a phase crossover (-180 deg).
+_NEEDS_GAIN_CROSSOVER = ("phase_margin_deg", "gain_crossover_rad_s", "delay_margin_s")
+_NEEDS_PHASE_CROSSOVER = ("gain_margin_db", "phase_crossover_rad_s")
+
+
+def point_label(operating_point: str, speed: float) -> str:
+    """A human label for an operating point: ``"hover"`` or ``"flight 1 m/s"``.
+
+    Parameters
+    ----------
+    operating_point : {"hover", "flight"}
+        Kind of operating point.
+    speed : float
+        Surge speed [m/s].
+
+    Returns
+    -------
+    str
+        The label used in the renderings and the figure names.
+    """
+    return "hover" if operating_point == "hover" else f"flight {speed:g} m/s"
+
+
+@dataclass(frozen=True)
+class MarginRow:
+    """One entry of the margin matrix.
+
+    Attributes
+    ----------
+    operating_point : {"hover", "flight"}
+        Kind of operating point.
+    speed : float
+        Surge speed [m/s].
+    fault : int
+        Fault state delta (0, 1, 2).
+    loop : str
+        Loop name from :data:`auvblocks.linear.analysis.LOOPS`.
+    controller : str
+        ``"baseline"`` or ``"proposed"``.
+    margins : LoopMargins
+        The margins of the loop.
+    """
+
+    operating_point: str
+    speed: float
+    fault: int
+    loop: str
+    controller: str
+    margins: lin.LoopMargins
+
+    @property
+    def label(self) -> str:
+        """The operating point's label (:func:`point_label`)."""
+        return point_label(self.operating_point, self.speed)
+
+    @property
+    def cell(self) -> tuple[str, float, int, str]:
+        """The matrix cell (operating point, speed, fault, loop) this row belongs to."""
+        return (self.operating_point, self.speed, self.fault, self.loop)
+
+    def to_dict(self) -> dict[str, str | float | int | None]:
+        """The JSON row.
+
+        Returns
+        -------
+        dict
+            :data:`JSON_KEYS` in order, with None where a margin does not exist
+            or was not computed.
+        """
+        m = self.margins
+        out: dict[str, str | float | int | None] = {
+            "operating_point": self.operating_point,
+            "speed": float(self.speed),
+            "fault": int(self.fault),
+            "loop": self.loop,
+            "controller": self.controller,
+        }
+        for key in JSON_KEYS[5:]:
+            out[key] = getattr(m, key)
+        return out
+
+    def missing(self, key: str) -> str | None:
+        """Why the margin ``key`` has no value, or None if it has one.
+
+        Parameters
+        ----------
+        key : str
+            A field of :class:`~auvblocks.linear.analysis.LoopMargins`.
+
+        Returns
+        -------
+        str or None
+            ``"mimo"`` (a classical margin of the MIMO loop: does not apply),
+            ``"no_gain_crossover"`` or ``"no_phase_crossover"`` (the crossover the
+            margin is measured at does not exist: does not apply), ``"slycot"``
+            (the MIMO disk margin was not computed), ``"unbounded"`` (no finite
+            value), or None.
+        """
+        if getattr(self.margins, key) is not None:
+            return None
+        mimo = "," in self.loop
+        if mimo and key in _CLASSICAL:
+            return "mimo"
+        if mimo and key.startswith("disk") and "slycot" in self.margins.note:
+            return "slycot"
+        if key in _NEEDS_GAIN_CROSSOVER:
+            return "no_gain_crossover"
+        if key in _NEEDS_PHASE_CROSSOVER:
+            return "no_phase_crossover"
+        return "unbounded"
+
+
+def _same_margins(a: lin.LoopMargins, b: lin.LoopMargins) -> bool:
+    if a.stable != b.stable:
+        return False
+    for key in MARGIN_FIELDS:
+        x, y = getattr(a, key), getattr(b, key)
+        if (x is None) != (y is None):
+            return False
+        if x is not None and not np.isclose(x, y, rtol=IDENTICAL_RTOL, atol=0.0):
+            return False
+    return True
+
+
+@dataclass
+class MarginReport:
+    """The margin matrix: operating point x fault state x loop x controller.
+
+    Attributes
+    ----------
+    rows : list of MarginRow
+        Every computed entry, both controllers' rows kept.
+    depth : float
+        Depth of every operating point [m].
+    options : dict
+        Model options the report was built with (coriolis, surface authority, ...).
+    points : dict
+        (operating point label, fault) -> one-line description of the trim and the
+        largest real part of the closed-loop poles.
+    loops : dict
+        (operating point, speed, fault, loop) -> L(s) of the first controller (the
+        SISO loops only, for the figures; not serialised).
+    build_time_s : float
+        Wall time to build the report [s].
+    limit_cycles : list of dict, optional
+        The describing-function look (``margin_report(describing_function=True)``):
+        one entry per actuator-command loop with ``operating_point`` (label),
+        ``fault``, ``loop``, ``limit`` and ``intersections`` [(amplitude,
+        frequency [rad/s])]; None when not computed.
+    """
+
+    rows: list[MarginRow]
+    depth: float = 50.0
+    options: dict[str, str] = field(default_factory=dict)
+    points: dict[tuple[str, int], str] = field(default_factory=dict)
+    loops: dict[tuple[str, float, int, str], ct.StateSpace] = field(default_factory=dict)
+    build_time_s: float = 0.0
+    limit_cycles: list[dict] | None = None
+
+    @property
+    def controllers(self) -> tuple[str, ...]:
+        """The controllers in the report, in the order they were computed."""
+        return tuple(dict.fromkeys(r.controller for r in self.rows))
+
+    def row(
+        self,
+        operating_point: str,
+        fault: int,
+        loop: str,
+        controller: str = "baseline",
+        speed: float | None = None,
+    ) -> MarginRow:
+        """The row for one cell.
+
+        Parameters
+        ----------
+        operating_point : {"hover", "flight"}
+            Kind of operating point.
+        fault : int
+            Fault state.
+        loop : str
+            Loop name.
+        controller : str
+            Controller name.
+        speed : float, optional
+            Surge speed [m/s]; None matches any (the first row found).
+
+        Returns
+        -------
+        MarginRow
+            The matching row.
+
+        Raises
+        ------
+        KeyError
+            If no row matches.
+        """
+        for r in self.rows:
+            if (r.operating_point, r.fault, r.loop, r.controller) == (
+                operating_point,
+                fault,
+                loop,
+                controller,
+            ) and (speed is None or r.speed == speed):
+                return r
+        raise KeyError(
+            f"no row for {operating_point!r}, speed {speed}, fault {fault}, "
+            f"loop {loop!r}, controller {controller!r}"
+        )
+
+    def cells(self) -> dict[tuple[str, float, int, str], list[MarginRow]]:
+        """The rows grouped by matrix cell (operating point, speed, fault, loop).
+
+        Returns
+        -------
+        dict
+            Cell -> the rows of that cell (one per controller), in report order.
+        """
+        out: dict[tuple[str, float, int, str], list[MarginRow]] = {}
+        for r in self.rows:
+            out.setdefault(r.cell, []).append(r)
+        return out
+
+    def identical(self, rows: Sequence[MarginRow]) -> bool:
+        """Whether ``rows`` (one cell's controllers) have numerically identical margins.
+
+        Parameters
+        ----------
+        rows : sequence of MarginRow
+            Rows of one cell.
+
+        Returns
+        -------
+        bool
+            True if every margin agrees to :data:`IDENTICAL_RTOL` relative (None
+            with None) and the stability flags agree.
+        """
+        return all(_same_margins(rows[0].margins, r.margins) for r in rows[1:])
+
+    def controllers_identical(self) -> bool:
+        """Whether every cell's controllers have identical margins.
+
+        Returns
+        -------
+        bool
+            True if :meth:`identical` holds in every cell and every controller has
+            a row in every cell.
+        """
+        n = len(self.controllers)
+        return all(len(rs) == n and self.identical(rs) for rs in self.cells().values())
+
+    def collapsed(self) -> list[tuple[tuple[str, ...], MarginRow]]:
+        """The rows with identical controllers merged, cell by cell.
+
+        Returns
+        -------
+        list of (controllers, MarginRow)
+            One entry per cell whose controllers are identical (the first row
+            standing for all of them), else one per controller.
+        """
+        out = []
+        for rs in self.cells().values():
+            if len(rs) > 1 and self.identical(rs):
+                out.append((tuple(r.controller for r in rs), rs[0]))
+            else:
+                out.extend(((r.controller,), r) for r in rs)
+        return out
+
+
+def _check_options(speeds, faults, controllers, loops, options) -> tuple[list, list, list]:
+    speeds = [real(s, "speed") for s in speeds]
+    if any(s < 0 for s in speeds):
+        raise ParameterError(f"speeds must be >= 0 m/s, got {speeds}")
+    faults = [fault_state(f) for f in faults]
+    for c in controllers:
+        choice(c, "controller", CONTROLLERS)
+    loops = list(lin.LOOPS) if loops is None else list(loops)
+    for lp in loops:
+        choice(lp, "loop", lin.LOOPS)
+    choice(options["coriolis"], "coriolis", CORIOLIS_OPTIONS)
+    choice(options["surface_authority"], "surface_authority", SURFACE_AUTHORITY_OPTIONS)
+    choice(options["actuator_model"], "actuator_model", ACTUATOR_MODELS)
+    return speeds, faults, loops
+
+
+def _describe_point(diagram, op) -> str:
+    poles = np.linalg.eigvals(np.asarray(lin.linearize(diagram, op).A))
+    worst = poles.real.max()
+    verdict = " (stable)" if worst < -1e-9 else " (NOT asymptotically stable)"
+    return op.summary() + f"; closed-loop poles: max Re = {worst:.3g}" + verdict
+
+
+def _add_point(report: MarginReport, speed: float, fault: int, controllers, loops) -> None:
+    """Rows of one operating point and fault state, every controller."""
+    kind = "hover" if speed == 0 else "flight"
+    for c in controllers:
+        d = lin.analysis_diagram(
+            kind=kind,
+            speed=speed if speed else None,
+            depth=report.depth,
+            fault=fault,
+            controller=c,
+            **report.options,
+        )
+        op = lin.operating_point(d, kind, report.depth, speed if speed else None)
+        first = c == controllers[0]
+        if first:
+            report.points[(point_label(kind, speed), fault)] = _describe_point(d, op)
+        here = [lp for lp in loops if lp in lin.available_loops(fault)]
+        for lp, L in lin.loop_transfers(d, op, here).items():
+            report.rows.append(MarginRow(kind, speed, fault, lp, c, lin.loop_margins(L)))
+            if first and L.issiso():
+                report.loops[(kind, speed, fault, lp)] = L
+
+
+def margin_report(
+    speeds: Sequence[float] = (0.0, 0.5, 1.0, 2.0),
+    faults: Sequence[int] = (0, 1, 2),
+    controllers: Sequence[str] = CONTROLLERS,
+    loops: Sequence[str] | None = None,
+    *,
+    depth: float = 50.0,
+    coriolis: str = "zero",
+    surface_authority: str = "constant",
+    actuator_model: str = "filter_then_saturate",
+    allocation: str = "fault_tolerant",
+    describing_function: bool = False,
+) -> MarginReport:
+    """Build the margin matrix.
+
+    Parameters
+    ----------
+    speeds : sequence of float
+        Surge speeds [m/s]; 0 means hover, > 0 level flight.
+    faults : sequence of {0, 1, 2}
+        Fault states.
+    controllers : sequence of {"baseline", "proposed"}
+        Controllers to analyse.
+    loops : sequence of str, optional
+        Loop names from :data:`auvblocks.linear.analysis.LOOPS`; default all of
+        them (a removed actuator's loop is skipped in its fault state).
+    depth : float
+        Depth of the operating points [m].
+    coriolis : str
+        Coriolis model (see :func:`auvblocks.linear.analysis.analysis_diagram`).
+    surface_authority : str
+        Control-surface authority model.
+    actuator_model : str
+        Actuator reading.
+    allocation : str
+        Allocation method.
+    describing_function : bool
+        Also look for limit cycles of each actuator-command loop with its saturation
+        (``ct.describing_function_response``; about 0.1 s a loop). The amplitude is
+        that of the command; with ``"filter_then_saturate"`` the clipped signal is
+        the filter output, whose amplitude differs by |G(jw)| (about 1 at the slow
+        frequencies found).
+
+    Returns
+    -------
+    MarginReport
+        The rows of every operating point, fault state, loop and controller.
+
+    Raises
+    ------
+    ParameterError
+        If an argument is out of range.
+    TrimError
+        If an operating point cannot be trimmed (the message names it).
+    """
+    start = time.perf_counter()
+    options = {
+        "coriolis": coriolis,
+        "surface_authority": surface_authority,
+        "actuator_model": actuator_model,
+        "allocation": allocation,
+    }
+    speeds, faults, loops = _check_options(speeds, faults, controllers, loops, options)
+    report = MarginReport(rows=[], depth=depth, options=options)
+    for speed in speeds:
+        for f in faults:
+            _add_point(report, speed, f, tuple(controllers), loops)
+    if describing_function:
+        report.limit_cycles = _limit_cycles(report)
+    report.build_time_s = time.perf_counter() - start
+    return report
+
+
+def _limit_cycles(report: MarginReport) -> list[dict]:
+    vehicle = paper_vehicle()
+    limits = {"u_f": vehicle.F_lim, "u_a": vehicle.F_lim, "u_y": vehicle.M_lim}
+    omega = np.logspace(-4, 2, 400)
+    out = []
+    for (kind, speed, f, lp), L in report.loops.items():
+        if lp not in limits:
+            continue
+        lim = limits[lp]
+        if np.max(np.abs(lin.frequency_response(L, omega))) < 1e-9:
+            continue  # a loop without authority (surface at hover) has no harmonic balance
+        resp = ct.describing_function_response(
+            L,
+            ct.saturation_nonlinearity(lim),
+            np.logspace(np.log10(lim), np.log10(lim) + 3, 120),
+            omega=omega,
+        )
+        out.append(
+            {
+                "operating_point": point_label(kind, speed),
+                "fault": f,
+                "loop": lp,
+                "limit": lim,
+                "intersections": [(float(a), float(w)) for a, w in resp.intersections],
+            }
+        )
+    return out

@@ -1,0 +1,96 @@
+"""``auvblocks margins``: build the margin report and write it to a folder."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..blocks.allocation import SURFACE_AUTHORITY_OPTIONS
+from ..blocks.controllers import CONTROLLERS
+from ..blocks.plant import CORIOLIS_OPTIONS
+from .files import write_report
+from .margin_data import margin_report
+
+__all__ = ["add_arguments", "run"]
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the options of ``auvblocks margins`` to ``parser``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The sub-command's parser.
+    """
+    parser.add_argument(
+        "--speed",
+        type=float,
+        action="append",
+        default=None,
+        help="surge speed [m/s]; 0 is hover; repeat for several (default: 0 0.5 1 2)",
+    )
+    parser.add_argument(
+        "--fault",
+        type=int,
+        action="append",
+        default=None,
+        choices=(0, 1, 2),
+        help="fault state delta (0 none, 1 aft, 2 surface); repeat (default: all three)",
+    )
+    parser.add_argument(
+        "--controller",
+        action="append",
+        default=None,
+        choices=CONTROLLERS,
+        help="controller; repeat (default: both)",
+    )
+    parser.add_argument("--depth", type=float, default=50.0, help="depth [m] (default 50)")
+    parser.add_argument(
+        "--coriolis",
+        choices=CORIOLIS_OPTIONS,
+        default="zero",
+        help="Coriolis model (default zero, as in the paper)",
+    )
+    parser.add_argument(
+        "--surface-authority",
+        choices=SURFACE_AUTHORITY_OPTIONS,
+        default="constant",
+        help="control-surface moment constant (paper) or growing with u^2",
+    )
+    parser.add_argument("--out", default="margins", help="output folder (default ./margins)")
+    parser.add_argument("--no-plots", action="store_true", help="skip the Bode/Nyquist plots")
+    parser.add_argument(
+        "--describing-function",
+        action="store_true",
+        help="also look for saturation limit cycles (describing functions)",
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    """Build the report and write it to ``args.out``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed options of :func:`add_arguments`.
+
+    Returns
+    -------
+    int
+        Exit status 0.
+    """
+    report = margin_report(
+        speeds=args.speed or (0.0, 0.5, 1.0, 2.0),
+        faults=args.fault or (0, 1, 2),
+        controllers=args.controller or CONTROLLERS,
+        depth=args.depth,
+        coriolis=args.coriolis,
+        surface_authority=args.surface_authority,
+        describing_function=args.describing_function,
+    )
+    paths = write_report(report, args.out, plots=not args.no_plots)
+    print(
+        f"margin report ({len(report.rows)} rows, {report.build_time_s:.1f} s) written to "
+        f"{Path(args.out)}: " + ", ".join(p.name for p in paths.values())
+    )
+    return 0
