@@ -411,20 +411,13 @@ def margin_report(
         them (a removed actuator's loop is skipped in its fault state).
     depth : float
         Depth of the operating points [m].
-    coriolis : str
-        Coriolis model (see :func:`auvblocks.linear.analysis.analysis_diagram`).
-    surface_authority : str
-        Control-surface authority model.
-    actuator_model : str
-        Actuator reading.
-    allocation : str
-        Allocation method.
+    coriolis, surface_authority, actuator_model, allocation : str
+        Model options (see :func:`auvblocks.linear.analysis.analysis_diagram`).
     describing_function : bool
         Also look for limit cycles of each actuator-command loop with its saturation
-        (``ct.describing_function_response``; about 0.1 s a loop). The amplitude is
-        that of the command; with ``"filter_then_saturate"`` the clipped signal is
-        the filter output, whose amplitude differs by |G(jw)| (about 1 at the slow
-        frequencies found).
+        (``ct.describing_function_response``, about 0.1 s a loop). The amplitude is
+        the command's; with ``"filter_then_saturate"`` the clipped filter output's
+        differs by |G(jw)| (about 1 at the slow frequencies found).
 
     Returns
     -------
