@@ -388,7 +388,7 @@ _STYLE = (
     "body{font-family:sans-serif;font-size:15px;margin:1em 2em;line-height:1.4}"
     ".scroll{overflow-x:auto}table{border-collapse:collapse;font-size:13px;margin:0.5em 0}"
     "td,th{border:1px solid #aaa;padding:3px 6px;white-space:nowrap}th{background:#eee}"
-    "tbody tr:nth-child(even){background:#f7f7f7}sup a{text-decoration:none}"
+    "tbody tr:nth-child(even){background:#f7f7f7}sup{line-height:0}sup a{text-decoration:none}"
     "figure{margin:1.5em 0}figure img{display:block;width:100%;height:auto}"
     "figcaption{font-size:14px;color:#333;margin-top:0.3em}"
 )
