@@ -1,5 +1,6 @@
 """The auvblocks command: dispatch, reproduce's files, errors."""
 
+import importlib
 import json
 
 import pytest
@@ -43,3 +44,26 @@ def test_reproduce_writes_metrics_and_figures(tmp_path, capsys):
         assert (tmp_path / f"fig{n}.png").stat().st_size > 10_000
     for run in data["runs"]["filter_then_saturate"].values():
         assert run["rhs_evaluations"] > 0 and run["wall_time_s"] > 0
+
+
+def test_version_prints_the_package_version(capsys):
+    import auvblocks
+
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["--version"])
+    assert exc.value.code == 0
+    assert capsys.readouterr().out.strip() == f"auvblocks {auvblocks.__version__}"
+
+
+@pytest.mark.parametrize("argv", [["--help"], ["reproduce", "--help"], ["margins", "--help"]])
+def test_help_is_plain_text_with_examples(argv, capsys):
+    with pytest.raises(SystemExit):
+        cli.main(argv)
+    out = capsys.readouterr().out
+    for markup in ("``", ":func:", ":class:", ":mod:"):
+        assert markup not in out
+    if argv == ["--help"]:
+        for name in importlib.import_module("auvblocks.cli.main").COMMANDS:
+            assert f"auvblocks {name} " in out.split("examples:")[1]
+    else:
+        assert f"auvblocks {argv[0]} " in out.split("example:")[1]

@@ -1,7 +1,8 @@
 """The ``auvblocks`` command: ``reproduce``, ``margins``, ``sweep``.
 
 Each sub-command's options and body live next to the code they drive; this
-module only dispatches.
+module only dispatches. The help text is plain text (:data:`DESCRIPTION`,
+:data:`EXAMPLES`), not this docstring.
 """
 
 from __future__ import annotations
@@ -9,7 +10,9 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+import textwrap
 
+from .. import __version__
 from ..exceptions import AuvblocksError
 
 #: sub-command -> (module, help). The module provides add_arguments(parser) and run(args).
@@ -25,12 +28,53 @@ COMMANDS = {
     "sweep": ("auvblocks.campaign.sweep", "fault campaigns and Monte Carlo on an Executor"),
 }
 
+#: The top-level help's description (plain text: argparse prints it as is).
+DESCRIPTION = (
+    "The fault-tolerant, saturation-aware AUV controller of Macatangay et al. (2023) "
+    "as python-control block diagrams: reproduce the paper, report linear margins, "
+    "run fault campaigns."
+)
+
+#: One example per sub-command, printed after the top-level help.
+EXAMPLES = {
+    "reproduce": "auvblocks reproduce --out out",
+    "margins": "auvblocks margins --speed 0 --speed 1 --out out/margins",
+    "sweep": (
+        "auvblocks sweep --fault aft --fault-time 10:150:10 --controller proposed --out out/sweep"
+    ),
+}
+
+
+def _epilog() -> str:
+    width = max(len(name) for name in EXAMPLES)
+    lines = [f"  {name:<{width}}  {example}" for name, example in EXAMPLES.items()]
+    return (
+        "examples:\n" + "\n".join(lines) + "\n\nauvblocks COMMAND --help lists a command's options."
+    )
+
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="auvblocks", description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest="command", required=True)
+    """The ``auvblocks`` argument parser, with every sub-command's options.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+    """
+    parser = argparse.ArgumentParser(
+        prog="auvblocks",
+        description=textwrap.fill(DESCRIPTION, 79),
+        epilog=_epilog(),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--version", action="version", version=f"auvblocks {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, (module, help_) in COMMANDS.items():
-        p = sub.add_parser(name, help=help_)
+        p = sub.add_parser(
+            name,
+            help=help_,
+            epilog=f"example:\n  {EXAMPLES[name]}",
+            formatter_class=argparse.RawDescriptionHelpFormatter,
+        )
         mod = importlib.import_module(module)
         mod.add_arguments(p)
         p.set_defaults(_module=mod)
@@ -38,6 +82,18 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the ``auvblocks`` command.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit status: 0, or 2 after an :class:`AuvblocksError`.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
