@@ -10,10 +10,12 @@ up in ``analysis/proposed_pitch.md``.
 from __future__ import annotations
 
 import json
+import sys
 import time
 from pathlib import Path
 
 from ..blocks.actuators import ACTUATOR_MODELS
+from ..sim.jit import EXPECTED_COMPILE_S, kernels_cold, warmup
 from ..sim.metrics import paper_metrics
 from ..sim.simulate import paper_scenarios, simulate
 
@@ -23,6 +25,7 @@ __all__ = [
     "run_scenarios",
     "format_tables",
     "reproduce",
+    "compile_kernels",
     "add_arguments",
     "run",
     "REPORT",
@@ -143,6 +146,31 @@ def format_tables(metrics: dict, actuator_model: str) -> str:
     return "\n".join(out)
 
 
+def compile_kernels(*, verbose: bool = True) -> float:
+    """Compile the numerical kernels before the scenarios run, if numba's cache is cold.
+
+    Parameters
+    ----------
+    verbose : bool
+        Say so on stderr (one line) when they compile.
+
+    Returns
+    -------
+    float
+        The compile time [s]; 0 when the cache was warm.
+    """
+    if not kernels_cold():
+        return 0.0
+    if verbose:
+        print(
+            "auvblocks: compiling the numerical kernels "
+            f"(first run only, about {EXPECTED_COMPILE_S} s) ...",
+            file=sys.stderr,
+            flush=True,
+        )
+    return warmup()
+
+
 def reproduce(
     out: str | Path | None = "out",
     *,
@@ -155,9 +183,12 @@ def reproduce(
 
     Returns the JSON document written. The first reading in ``readings`` is the
     main one: its metrics are under ``"scenarios"``; every reading's are under
-    ``"readings"``.
+    ``"readings"``. If numba's cache is cold the kernels are compiled first
+    (:func:`compile_kernels`): ``"compile_time_s"`` is that time (0 when warm), so
+    the scenarios' wall times are run times only.
     """
     start = time.perf_counter()
+    compile_time = compile_kernels(verbose=verbose)
     doc: dict = {
         "paper": "Macatangay et al., Electronics 2023, 12, 4495",
         "actuator_model": readings[0],
@@ -166,6 +197,7 @@ def reproduce(
         "runs": {},
         "paper_tables": PAPER_TABLES,
         "report": REPORT,
+        "compile_time_s": round(compile_time, 2),
     }
     outdir = Path(out) if out is not None else None
     if outdir is not None:
