@@ -189,10 +189,16 @@ def loop_outputs(T, X, EXT, PY, py_slots, prog, fdata, wk, scr):
     Y = np.empty((ny, n))
     dx = np.empty(nx)
     y = np.empty(ny)
+    # contiguous copies of the columns: loop_eval (and every kernel under it) then has
+    # the one specialisation that rhs uses, instead of a second one for strided arrays
+    x = np.empty(nx)
+    ext = np.empty(EXT.shape[0])
     for k in range(n):
         for j in range(py_slots.shape[0]):
             wk[py_slots[j]] = PY[j, k]
-        loop_eval(T[k], X[:, k], EXT[:, k], prog, fdata, wk, scr, dx, y)
+        x[:] = X[:, k]
+        ext[:] = EXT[:, k]
+        loop_eval(T[k], x, ext, prog, fdata, wk, scr, dx, y)
         Y[:, k] = y
     return Y
 
