@@ -30,9 +30,9 @@ from .diagram import closed_loop
 
 __all__ = ["entry_points", "kernels_cold", "warmup", "EXPECTED_COMPILE_S"]
 
-#: The cold compile time measured on the project's 2-core machine [s] (CPU time of
-#: :func:`warmup`; wall time is longer when the cores are shared).
-EXPECTED_COMPILE_S = 25
+#: The cold compile time of :func:`warmup` measured on the project's 2-core machine [s]
+#: (23-25 s of CPU, 30-36 s of wall time with the cores shared).
+EXPECTED_COMPILE_S = 30
 
 
 def _probe_loop() -> CompiledLoop:
