@@ -24,10 +24,10 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from ._jitcache import purge_stale_cache
+
 #: A float64 vector or matrix (annotations only: numba ignores them).
 Array = NDArray[np.float64]
-
-from ._jitcache import purge_stale_cache
 
 purge_stale_cache()  # before any kernel loads its cached machine code
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -19,6 +20,7 @@ from typing import Any
 import control as ct
 
 from ..blocks.actuators import ACTUATOR_MODELS
+from ..sim.jit import EXPECTED_COMPILE_S, kernels_cold, warmup
 from ..sim.metrics import PaperMetrics, paper_metrics
 from ..sim.simulate import paper_scenarios, simulate
 
@@ -28,6 +30,7 @@ __all__ = [
     "run_scenarios",
     "format_tables",
     "reproduce",
+    "compile_kernels",
     "add_arguments",
     "run",
     "REPORT",
@@ -186,6 +189,31 @@ def format_tables(metrics: Mapping[str, PaperMetrics], actuator_model: str) -> s
     return "\n".join(out)
 
 
+def compile_kernels(*, verbose: bool = True) -> float:
+    """Compile the numerical kernels before the scenarios run, if numba's cache is cold.
+
+    Parameters
+    ----------
+    verbose : bool
+        Say so on stderr (one line) when they compile.
+
+    Returns
+    -------
+    float
+        The compile time [s]; 0 when the cache was warm.
+    """
+    if not kernels_cold():
+        return 0.0
+    if verbose:
+        print(
+            "auvblocks: compiling the numerical kernels "
+            f"(first run only, about {EXPECTED_COMPILE_S} s) ...",
+            file=sys.stderr,
+            flush=True,
+        )
+    return warmup()
+
+
 def _write_figures(responses, outdir: Path, reading: str, main: bool) -> None:
     from .plotting import paper_figures
 
@@ -222,9 +250,12 @@ def reproduce(
     dict
         The JSON document written: the main reading's metrics under
         ``"scenarios"``, every reading's under ``"readings"``, the runs' costs
-        under ``"runs"``.
+        under ``"runs"``, and ``"compile_time_s"``: the time spent compiling the
+        kernels first when numba's cache was cold (0 when warm), so that the
+        scenarios' wall times are run times only.
     """
     start = time.perf_counter()
+    compile_time = compile_kernels(verbose=verbose)
     doc: dict = {
         "paper": "Macatangay et al., Electronics 2023, 12, 4495",
         "actuator_model": readings[0],
@@ -233,6 +264,7 @@ def reproduce(
         "runs": {},
         "paper_tables": PAPER_TABLES,
         "report": REPORT,
+        "compile_time_s": round(compile_time, 2),
     }
     outdir = Path(out) if out is not None else None
     if outdir is not None:
