@@ -105,8 +105,8 @@ def test_block_without_kernel_and_inputs_is_refused():
     blocks = list(closed_loop().syslist)
     plain = ct.nlsys(
         None,
-        lambda t, x, u, p: u,
-        inputs=["u_f", "health_f"],
+        lambda t, x, u, p: u[:2],
+        inputs=["u_f", "health_f", "stuck_f", "stuck_value_f", "bias_f", "lag_scale_f"],
         outputs=["F_f", "F_f_dot"],
         name="act_f",
     )

@@ -31,8 +31,9 @@ def _imported_layers(path: Path) -> set[str]:
             if node.level:
                 base = list(rel[: len(rel) - node.level + 1])
                 parts = base + (node.module.split(".") if node.module else [])
-                if not parts:  # "from .. import x": x is a layer or a base module
-                    parts = [a.name for a in node.names]
+                if not parts:  # "from .. import x": a layer, a base module or a name of __init__
+                    known = set(LAYERS) | BASE | FACADES
+                    parts = [a.name if a.name in known else "__init__" for a in node.names]
                 found.update(p for p in parts[:1])
             elif node.module and node.module.startswith("auvblocks."):
                 found.add(node.module.split(".")[1])
@@ -50,6 +51,8 @@ MODULES = sorted(p for p in PACKAGE.rglob("*.py") if p.parent != PACKAGE)
 def test_imports_go_down_the_layers(path):
     layer = path.relative_to(PACKAGE).parts[0]
     allowed = set(LAYERS[: LAYERS.index(layer) + 1]) | BASE
+    if layer == LAYERS[-1]:  # the command line sits on the public face
+        allowed |= {"__init__"} | FACADES
     bad = sorted(_imported_layers(path) - allowed)
     assert not bad, f"{path.relative_to(PACKAGE)} ({layer}) imports later layer(s) {bad}"
 

@@ -195,7 +195,7 @@ def test_write_report_files(report, tmp_path):
 
 def test_cli_writes_report(tmp_path):
     out = tmp_path / "m"
-    argv = ["margins", "--speed", "0", "--speed", "1.0", "--fault", "0"]
+    argv = ["margins", "--speed", "0", "--speed", "1.0", "--fault", "none"]
     assert cli.main(argv + ["--controller", "baseline", "--out", str(out)]) == 0
     for name in (
         "margins.md",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import json
 import os
 import subprocess
@@ -9,8 +10,10 @@ import sys
 
 import pytest
 
-from auvblocks.report import reproduce as rep
 from auvblocks.sim import jit
+
+# the module, not the function of the same name that auvblocks.report exports
+rep = importlib.import_module("auvblocks.report.reproduce")
 
 PROBE = "from auvblocks.sim import jit; print(jit.kernels_cold())"
 

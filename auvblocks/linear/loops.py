@@ -29,6 +29,7 @@ import numpy as np
 from ..exceptions import ParameterError, SignalError
 from ..model.signals import ACTUATOR_BY_NAME, FAULT_STATES
 from ..sim.diagram import LOOP_SIGNALS, break_loop, cut_input_name
+from ..sim.options import LoopOptions
 from . import _args
 from .trim import OperatingPoint, _block_names, _output, analysis_diagram, diagram_fault_state
 from .trim import operating_point as _operating_point
@@ -257,7 +258,9 @@ def _check_not_removed(sigs: Sequence[str], delta: int) -> None:
         )
 
 
-_DIAGRAM_OPTIONS = tuple(inspect.signature(analysis_diagram).parameters)
+_DIAGRAM_OPTIONS = tuple(
+    n for n in inspect.signature(analysis_diagram).parameters if n != "fields"
+) + tuple(LoopOptions.__dataclass_fields__)
 
 
 def _diagram_from(diagram_or_options, fault) -> ct.InterconnectedSystem:

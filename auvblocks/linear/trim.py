@@ -23,8 +23,8 @@ from ..blocks.allocation import FAULT_STATES
 from ..blocks.main_thruster import SurgeLoop
 from ..blocks.reference import HoldReference
 from ..exceptions import ParameterError, SignalError, TrimError
-from ..model.params import Gains, Vehicle, paper_gains, paper_vehicle
-from ..sim.diagram import closed_loop
+from ..sim.diagram import closed_loop, loop_options
+from ..sim.options import LoopOptions
 from . import _args
 
 __all__ = [
@@ -72,26 +72,28 @@ def _surge_loop_for(kind: str, speed, surge_loop) -> SurgeLoop | None:
 
 
 def analysis_diagram(
+    options: LoopOptions | None = None,
     *,
     kind: str = "hover",
     speed: float | None = None,
     depth: float = 50.0,
     fault: int = 0,
-    controller: str = "baseline",
-    allocation: str = "fault_tolerant",
-    actuator_model: str = "filter_then_saturate",
-    vehicle: Vehicle | None = None,
-    gains: Gains | None = None,
-    coriolis: str = "zero",
-    restoring: str = "zero",
-    surface_authority: str = "constant",
-    surge_loop: SurgeLoop | None = None,
     name: str | None = None,
+    **fields,
 ) -> ct.InterconnectedSystem:
     """The Figure 5 closed loop set up for trimming and linearisation.
 
+    The loop is the one ``options`` describes (a :class:`~auvblocks.LoopOptions` or
+    a :class:`~auvblocks.Scenario`, with ``fields`` overriding it), held at an
+    operating point: a constant depth reference, the fault state holding from
+    t = 0 with the failed actuator removed, and in flight the main thruster's
+    surge loop at ``speed``.
+
     Parameters
     ----------
+    options : LoopOptions, optional
+        The loop description; default the paper's loop (its defaults, including
+        the allocation paired with the controller).
     kind : {"hover", "flight"}
         Hover: no surge force (the paper's model). Flight: the main thruster in a
         surge-speed loop holding ``speed``.
@@ -99,34 +101,20 @@ def analysis_diagram(
         Surge speed [m/s]; must be > 0 for flight and 0 (or None) for hover.
     depth : float
         Depth held by the constant reference [m]; >= 0.
-    fault : {0, 1, 2}
+    fault : {0, 1, 2, 3}
         Fault state delta, holding from t = 0: the failed actuator is removed
-        from the diagram and ``allocation`` switched to B_bar(delta). A bool or a
+        from the diagram and the allocation switched to B_bar(delta). A bool or a
         str is not a fault state.
-    controller : {"baseline", "proposed"}
-        Depth and pitch controller (Eq. 3, or Eq. 30 with the saturation-aware term).
-    allocation : {"fault_tolerant", "nominal", "pseudo_inverse"}
-        Default the switched allocation of Eq. 18 (the matching B_bar(delta)).
-        ``"nominal"`` keeps B_bar(0) whatever the fault, as the paper's baseline does.
-    actuator_model : {"filter_then_saturate", "saturate_then_filter"}
-        Order of the actuator's second-order filter and its saturation.
-    vehicle : Vehicle, optional
-        Vehicle parameters; default :func:`~auvblocks.model.params.paper_vehicle`.
-    gains : Gains, optional
-        Controller gains; default :func:`~auvblocks.model.params.paper_gains`.
-    coriolis : {"zero", "m2c"}
-        Coriolis model of the plant. With ``"m2c"`` level flight needs something
-        that holds roll (Table 2 has no roll controller and no restoring): e.g.
-        ``restoring="gvect"`` with a vehicle whose centre of gravity is below its
-        centre of buoyancy.
-    restoring : {"zero", "gvect"}
-        Restoring forces of the plant.
-    surface_authority : {"constant", "speed_squared"}
-        Control-surface moment constant (paper) or growing with u^2.
-    surge_loop : SurgeLoop, optional
-        Gains of the surge-speed loop (flight); its speed must equal ``speed``.
     name : str, optional
         Name of the diagram; default ``"<controller>_<kind>_d<fault>"``.
+    **fields
+        Fields of :class:`~auvblocks.LoopOptions` to set or override
+        (``controller``, ``allocation``, ``actuator_model``, ``vehicle``,
+        ``model_vehicle``, ``gains``, ``coriolis``, ``restoring``,
+        ``surface_authority``, ``surge_loop``). With ``coriolis="m2c"`` level
+        flight needs something that holds roll (Table 2 has no roll controller and
+        no restoring), e.g. ``restoring="gvect"`` with the centre of gravity below
+        the centre of buoyancy.
 
     Returns
     -------
@@ -136,33 +124,32 @@ def analysis_diagram(
     Raises
     ------
     ParameterError
-        For an unknown kind, a bad speed, depth, fault state or option, or a
-        vehicle, gains or surge loop of the wrong type.
+        For an unknown kind, a bad speed, depth, fault state or option.
     """
     _args.option(kind, "kind", KINDS)
     depth = _check_depth(depth)
     delta = _args.fault(fault)
-    loop = _surge_loop_for(kind, speed, surge_loop)
-    _args.instance(vehicle, "vehicle", Vehicle, "a Vehicle", optional=True)
-    _args.instance(gains, "gains", Gains, "a Gains", optional=True)
+    held = {"reference", "fault", "fault_time", "faults", "speed", "remove_failed"}
+    fixed = sorted(held & set(fields))
+    if fixed:
+        raise ParameterError(
+            f"analysis_diagram sets {fixed} itself (operating point, fault state); use "
+            "kind=, speed=, depth= and fault="
+        )
+    base = loop_options(options, **fields)
+    loop = _surge_loop_for(kind, speed, base.surge_loop)
     _args.instance(name, "name", str, "a str", optional=True)
-    return closed_loop(
-        controller=controller,
-        allocation=allocation,
-        actuator_model=actuator_model,
-        vehicle=paper_vehicle() if vehicle is None else vehicle,
-        gains=paper_gains() if gains is None else gains,
+    opts = loop_options(
+        base,
         reference=HoldReference(depth),
         fault=FAULT_STATES[delta][1],
         fault_time=0.0,
-        coriolis=coriolis,
-        restoring=restoring,
+        faults=(),
         speed=0.0 if loop is None else loop.speed,
         surge_loop=loop,
-        surface_authority=surface_authority,
         remove_failed=True,
-        name=name or f"{controller}_{kind}_d{delta}",
     )
+    return closed_loop(opts, name=name or f"{opts.controller}_{kind}_d{delta}")
 
 
 def _block_names(diagram) -> list[str]:

@@ -20,12 +20,10 @@ import numpy as np
 
 from .. import linear as lin
 from .._checks import choice, real
-from ..blocks.actuators import ACTUATOR_MODELS
-from ..blocks.allocation import SURFACE_AUTHORITY_OPTIONS, fault_state
+from ..blocks.allocation import fault_state
 from ..blocks.controllers import CONTROLLERS
-from ..blocks.plant import CORIOLIS_OPTIONS
 from ..exceptions import ParameterError
-from ..model.params import paper_vehicle
+from ..sim.options import LoopOptions
 
 __all__ = [
     "JSON_KEYS",
@@ -217,6 +215,8 @@ class MarginReport:
         one entry per actuator-command loop with ``operating_point`` (label),
         ``fault``, ``loop``, ``limit`` and ``intersections`` [(amplitude,
         frequency [rad/s])]; None when not computed.
+    loop_options : LoopOptions, optional
+        The loop description the report analysed (not serialised).
     """
 
     rows: list[MarginRow]
@@ -226,6 +226,7 @@ class MarginReport:
     loops: dict[tuple[str, float, int, str], ct.StateSpace] = field(default_factory=dict)
     build_time_s: float = 0.0
     limit_cycles: list[dict] | None = None
+    loop_options: LoopOptions | None = None
 
     @property
     def controllers(self) -> tuple[str, ...]:
@@ -337,7 +338,7 @@ class MarginReport:
         return out
 
 
-def _check_options(speeds, faults, controllers, loops, options) -> tuple[list, list, list]:
+def _check_options(speeds, faults, controllers, loops) -> tuple[list, list, list]:
     speeds = [real(s, "speed") for s in speeds]
     if any(s < 0 for s in speeds):
         raise ParameterError(f"speeds must be >= 0 m/s, got {speeds}")
@@ -347,9 +348,6 @@ def _check_options(speeds, faults, controllers, loops, options) -> tuple[list, l
     loops = list(lin.LOOPS) if loops is None else list(loops)
     for lp in loops:
         choice(lp, "loop", lin.LOOPS)
-    choice(options["coriolis"], "coriolis", CORIOLIS_OPTIONS)
-    choice(options["surface_authority"], "surface_authority", SURFACE_AUTHORITY_OPTIONS)
-    choice(options["actuator_model"], "actuator_model", ACTUATOR_MODELS)
     return speeds, faults, loops
 
 
@@ -365,12 +363,12 @@ def _add_point(report: MarginReport, speed: float, fault: int, controllers, loop
     kind = "hover" if speed == 0 else "flight"
     for c in controllers:
         d = lin.analysis_diagram(
+            report.loop_options,
             kind=kind,
             speed=speed if speed else None,
             depth=report.depth,
             fault=fault,
             controller=c,
-            **report.options,
         )
         op = lin.operating_point(d, kind, report.depth, speed if speed else None)
         first = c == controllers[0]
@@ -390,10 +388,7 @@ def margin_report(
     loops: Sequence[str] | None = None,
     *,
     depth: float = 50.0,
-    coriolis: str = "zero",
-    surface_authority: str = "constant",
-    actuator_model: str = "filter_then_saturate",
-    allocation: str = "fault_tolerant",
+    options: LoopOptions | None = None,
     describing_function: bool = False,
 ) -> MarginReport:
     """Build the margin matrix.
@@ -411,8 +406,11 @@ def margin_report(
         them (a removed actuator's loop is skipped in its fault state).
     depth : float
         Depth of the operating points [m].
-    coriolis, surface_authority, actuator_model, allocation : str
-        Model options (see :func:`auvblocks.linear.analysis_diagram`).
+    options : LoopOptions, optional
+        The loop analysed (vehicle, gains, actuator reading, Coriolis, surface
+        authority, allocation ...); its controller, fault and speed are set by the
+        report. Default ``LoopOptions(allocation="fault_tolerant")``: the report
+        analyses the switched allocation of Eq. 18 for both controllers.
     describing_function : bool
         Also look for limit cycles of each actuator-command loop with its saturation
         (``ct.describing_function_response``, about 0.1 s a loop). The amplitude is
@@ -432,14 +430,17 @@ def margin_report(
         If an operating point cannot be trimmed (the message names it).
     """
     start = time.perf_counter()
-    options = {
-        "coriolis": coriolis,
-        "surface_authority": surface_authority,
-        "actuator_model": actuator_model,
-        "allocation": allocation,
+    loop = LoopOptions(allocation="fault_tolerant") if options is None else options
+    if not isinstance(loop, LoopOptions):
+        raise ParameterError(f"options must be a LoopOptions, got {options!r}")
+    shown = {
+        "coriolis": loop.coriolis,
+        "surface_authority": loop.surface_authority,
+        "actuator_model": loop.actuator_model,
+        "allocation": loop.allocation_method,
     }
-    speeds, faults, loops = _check_options(speeds, faults, controllers, loops, options)
-    report = MarginReport(rows=[], depth=depth, options=options)
+    speeds, faults, loops = _check_options(speeds, faults, controllers, loops)
+    report = MarginReport(rows=[], depth=depth, options=shown, loop_options=loop.loop_options())
     for speed in speeds:
         for f in faults:
             _add_point(report, speed, f, tuple(controllers), loops)
@@ -450,7 +451,7 @@ def margin_report(
 
 
 def _limit_cycles(report: MarginReport) -> list[dict]:
-    vehicle = paper_vehicle()
+    vehicle = report.loop_options.plant_vehicle
     limits = {"u_f": vehicle.F_lim, "u_a": vehicle.F_lim, "u_y": vehicle.M_lim}
     omega = np.logspace(-4, 2, 400)
     out = []

@@ -8,10 +8,17 @@ from pathlib import Path
 from ..blocks.allocation import SURFACE_AUTHORITY_OPTIONS
 from ..blocks.controllers import CONTROLLERS
 from ..blocks.plant import CORIOLIS_OPTIONS
+from ..model.signals import FAULT_BY_NAME
+from ..sim.options import LoopOptions
 from .files import write_report
 from .margin_data import margin_report
 
 __all__ = ["add_arguments", "run"]
+
+
+def _name(fault: str | None) -> str:
+    """A fault's command-line spelling: its actuator's name, or "none"."""
+    return "none" if fault is None else fault
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -31,11 +38,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--fault",
-        type=int,
         action="append",
         default=None,
-        choices=(0, 1, 2),
-        help="fault state delta (0 none, 1 aft, 2 surface); repeat (default: all three)",
+        choices=[_name(f) for f in FAULT_BY_NAME],
+        help="fault held from t = 0: none, aft, surface or front; repeat "
+        "(default: none, aft, surface)",
     )
     parser.add_argument(
         "--controller",
@@ -81,11 +88,16 @@ def run(args: argparse.Namespace) -> int:
     """
     report = margin_report(
         speeds=args.speed or (0.0, 0.5, 1.0, 2.0),
-        faults=args.fault or (0, 1, 2),
+        faults=[FAULT_BY_NAME[None if f == "none" else f] for f in args.fault]
+        if args.fault
+        else (0, 1, 2),
         controllers=args.controller or CONTROLLERS,
         depth=args.depth,
-        coriolis=args.coriolis,
-        surface_authority=args.surface_authority,
+        options=LoopOptions(
+            allocation="fault_tolerant",
+            coriolis=args.coriolis,
+            surface_authority=args.surface_authority,
+        ),
         describing_function=args.describing_function,
     )
     paths = write_report(report, args.out, plots=not args.no_plots)

@@ -151,13 +151,13 @@ def diagram_blocks(options: LoopOptions | None = None, **fields) -> dict[str, ct
         Swap or re-wire a block and pass the values to :func:`checked_interconnect`.
     """
     opts = loop_options(options, **fields)
-    vehicle, gains = opts.plant_vehicle, opts.loop_gains
+    vehicle, model, gains = opts.plant_vehicle, opts.controller_vehicle, opts.loop_gains
     failed = fault_index(opts.fault)
     law = model_based_pid if opts.controller == "baseline" else saturation_aware_pid
     blocks = {
         "reference": reference_block(opts.trajectory),
-        "controller": law(vehicle, gains, coriolis=opts.coriolis),
-        "allocation": _ALLOCATION_FACTORIES[opts.allocation_method](vehicle),
+        "controller": law(model, gains, coriolis=opts.coriolis),
+        "allocation": _ALLOCATION_FACTORIES[opts.allocation_method](model),
     }
     for act in ACTUATOR_TABLE:
         if opts.remove_failed and failed == act.index:

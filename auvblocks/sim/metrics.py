@@ -18,6 +18,11 @@ __all__ = [
     "peak_abs",
     "paper_metrics",
     "signal",
+    "AUTO",
+    "SaturationMetrics",
+    "saturation_metrics",
+    "DetectionMetrics",
+    "detection_metrics",
 ]
 
 #: Settling bands of Section 5.2.
@@ -107,7 +112,29 @@ class PaperMetrics:
         return "\n".join(f"{k:<28} {v:>8}" for k, v in rows)
 
 
-def paper_metrics(response, fault_time: float | None = None) -> PaperMetrics:
+#: ``paper_metrics(..., fault_time=AUTO)``: read the fault time from the response.
+AUTO = "auto"
+
+
+def _first_fault_time(response) -> float | None:
+    """The first fault onset: from the response's scenario, else from its health signals."""
+    sc = getattr(response, "scenario", None)
+    if sc is not None and hasattr(sc, "all_faults"):
+        onsets = [f.at for f in sc.all_faults]
+        return min(onsets) if onsets else None
+    labels = list(response.output_labels)
+    names = [n for n in ("health_f", "health_a", "health_y") if n in labels]
+    if not names:
+        raise ParameterError(
+            "paper_metrics: the response carries no scenario and no health_* signals, so "
+            "the fault time is unknown; pass fault_time= (None for a fault-free run)"
+        )
+    t = np.asarray(response.time, dtype=float)
+    low = np.any(np.stack([signal(response, n) for n in names]) < 1.0, axis=0)
+    return float(t[np.argmax(low)]) if low.any() else None
+
+
+def paper_metrics(response, fault_time: float | None | str = AUTO) -> PaperMetrics:
     """The metrics of Section 5.2 from a response of :func:`auvblocks.simulate`.
 
     Depth error e_z = z - z_d [m]; pitch error e_theta = theta - theta_d [deg].
@@ -119,17 +146,37 @@ def paper_metrics(response, fault_time: float | None = None) -> PaperMetrics:
     ----------
     response : ct.TimeResponseData
         Must have outputs ``z``, ``z_d``, ``theta``, ``theta_d``.
-    fault_time : float, optional
-        Default: from ``response.scenario`` when present (None if no fault).
+    fault_time : float or None or "auto"
+        The fault onset t_f [s], within the response's time span; None for a
+        fault-free run. Default ``"auto"``: the first fault onset of
+        ``response.scenario``, or, for a plain python-control response, the first
+        sample at which a ``health_*`` output drops below 1 (an error if it has
+        neither).
+
+    Returns
+    -------
+    PaperMetrics
     """
-    if fault_time is None:
-        sc = getattr(response, "scenario", None)
-        fault_time = sc.fault_time if sc is not None and sc.fault is not None else None
     t = np.asarray(response.time, dtype=float)
+    if isinstance(fault_time, str):
+        if fault_time != AUTO:
+            raise ParameterError(
+                f"fault_time must be a time [s], None or 'auto', got {fault_time!r}"
+            )
+        fault_time = _first_fault_time(response)
+    elif fault_time is not None:
+        if isinstance(fault_time, bool) or not isinstance(fault_time, (int, float, np.number)):
+            raise ParameterError(f"fault_time must be a time [s] or None, got {fault_time!r}")
+        fault_time = float(fault_time)
+        if not math.isfinite(fault_time) or not (t[0] <= fault_time <= t[-1]):
+            raise ParameterError(
+                f"fault_time must lie within the response, [{t[0]:g}, {t[-1]:g}] s, got "
+                f"{fault_time!r}"
+            )
     ez = signal(response, "z") - signal(response, "z_d")
     eth = np.degrees(signal(response, "theta") - signal(response, "theta_d"))
     T = float(t[-1])
-    if fault_time is None:
+    if fault_time is None or fault_time >= T:
         pre, post = peak_abs(t, eth, t[0], T), None
     else:
         # samples at t_f: the response holds one just before and one just after the fault
@@ -143,3 +190,151 @@ def paper_metrics(response, fault_time: float | None = None) -> PaperMetrics:
         pitch_settling_s=settling_time(t, eth, PITCH_BAND_DEG),
         pitch_rms_deg=rms(t, eth),
     )
+
+
+@dataclass(frozen=True)
+class SaturationMetrics:
+    """How hard one run drove its actuators (per actuator, keyed ``front``/``aft``/``surface``).
+
+    Attributes
+    ----------
+    time_saturated_s : dict
+        Time the delivered output spent at its limit [s].
+    excess_integral : dict
+        Integral of max(0, |u| - limit) of the command over the run [N s, N m s].
+    peak_command_ratio : dict
+        max |u| / limit of the command [-].
+    control_energy : dict
+        Integral of the delivered output squared [N^2 s, (N m)^2 s].
+    windup : float or None
+        Largest |Delta_hat| component of the disturbance estimate [N, N m] when its
+        adaptation gain gamma > 0; None when gamma = 0 (no estimate to wind up).
+    """
+
+    time_saturated_s: dict
+    excess_integral: dict
+    peak_command_ratio: dict
+    control_energy: dict
+    windup: float | None
+
+    def as_dict(self) -> dict:
+        """Flat dict: ``<metric>_<actuator>`` keys and ``windup``.
+
+        Returns
+        -------
+        dict
+        """
+        out = {}
+        for key in ("time_saturated_s", "excess_integral", "peak_command_ratio", "control_energy"):
+            for act, v in getattr(self, key).items():
+                out[f"{key}_{act}"] = v
+        out["windup"] = self.windup
+        return out
+
+
+def _trapezoid(t, v) -> float:
+    return float(np.sum(0.5 * (v[1:] + v[:-1]) * np.diff(t)))
+
+
+def saturation_metrics(response, limits=None, gamma: float | None = None) -> SaturationMetrics:
+    """Saturation and windup of a run: time at the limit, excess, peaks, energy.
+
+    Parameters
+    ----------
+    response : ct.TimeResponseData
+        With outputs ``u_f u_a u_y`` and ``F_f F_a M_y``.
+    limits : (3,) array, optional
+        Actuator limits [N, N, N m]; default the response's scenario's vehicle
+        (Table 2 without a scenario).
+    gamma : float, optional
+        The adaptation gain; default the scenario's gains (Table 2 without one).
+
+    Returns
+    -------
+    SaturationMetrics
+    """
+    from ..model.params import paper_gains, paper_vehicle
+
+    sc = getattr(response, "scenario", None)
+    if limits is None:
+        vehicle = sc.plant_vehicle if sc is not None else paper_vehicle()
+        limits = vehicle.limits
+    if gamma is None:
+        gamma = (sc.loop_gains if sc is not None else paper_gains()).gamma
+    t = np.asarray(response.time, dtype=float)
+    names = (("front", "u_f", "F_f"), ("aft", "u_a", "F_a"), ("surface", "u_y", "M_y"))
+    sat, exc, peak, energy = {}, {}, {}, {}
+    dt = np.diff(t)
+    for (act, cmd, out), lim in zip(names, limits, strict=True):
+        u, f = signal(response, cmd), signal(response, out)
+        at = np.abs(f) >= lim * (1.0 - 1e-9)
+        sat[act] = float(np.sum(dt * (at[1:] & at[:-1])))
+        exc[act] = _trapezoid(t, np.maximum(0.0, np.abs(u) - lim))
+        peak[act] = float(np.max(np.abs(u)) / lim)
+        energy[act] = _trapezoid(t, f * f)
+    windup = None
+    if gamma > 0:
+        labels = list(response.state_labels)
+        rows = [i for i, n in enumerate(labels) if n.startswith("controller_Delta_hat_")]
+        windup = float(np.max(np.abs(np.asarray(response.states)[rows]))) if rows else None
+    return SaturationMetrics(sat, exc, peak, energy, windup)
+
+
+@dataclass(frozen=True)
+class DetectionMetrics:
+    """How the fault detection did on one run (None where there was nothing to detect).
+
+    Attributes
+    ----------
+    fault_time : float or None
+        First fault onset [s].
+    detection_time : float or None
+        First time after it that the controller's declared effectiveness drops [s].
+    reconfiguration_window_s : float or None
+        detection_time - fault_time [s] (None if never detected).
+    peak_depth_error_in_window_m, peak_pitch_error_in_window_deg : float or None
+        Largest |z - z_d| [m] and |theta - theta_d| [deg] inside the window.
+    """
+
+    fault_time: float | None
+    detection_time: float | None
+    reconfiguration_window_s: float | None
+    peak_depth_error_in_window_m: float | None
+    peak_pitch_error_in_window_deg: float | None
+
+    def as_dict(self) -> dict:
+        """The fields as a dict.
+
+        Returns
+        -------
+        dict
+        """
+        return asdict(self)
+
+
+def detection_metrics(response) -> DetectionMetrics:
+    """Detection time, reconfiguration window and the errors inside it.
+
+    Parameters
+    ----------
+    response : ct.TimeResponseData
+        With outputs ``k_hat_*`` (and a scenario, or ``health_*`` outputs, for the
+        fault time).
+
+    Returns
+    -------
+    DetectionMetrics
+    """
+    tf = _first_fault_time(response)
+    if tf is None:
+        return DetectionMetrics(None, None, None, None, None)
+    t = np.asarray(response.time, dtype=float)
+    k_hat = np.stack([signal(response, n) for n in ("k_hat_f", "k_hat_a", "k_hat_y")])
+    declared = np.any(k_hat < 1.0, axis=0) & (t >= tf)
+    if not declared.any():
+        return DetectionMetrics(tf, None, None, None, None)
+    td = float(t[np.argmax(declared)])
+    w = (t >= tf) & (t <= td)
+    ez = np.abs(signal(response, "z") - signal(response, "z_d"))[w]
+    eth = np.degrees(np.abs(signal(response, "theta") - signal(response, "theta_d")))[w]
+    return DetectionMetrics(tf, td, td - tf, float(ez.max()), float(eth.max()))

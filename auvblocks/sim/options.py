@@ -82,7 +82,11 @@ class LoopOptions:
     reference : Trajectory, optional
         Default: the paper's 50 m ramp in 5 s with 0.01 s corner pulses.
     vehicle, gains : Vehicle, Gains, optional
-        Default: Table 2.
+        The plant's vehicle and the gains; default Table 2.
+    model_vehicle : Vehicle, optional
+        The controller's model of the vehicle (its M and D in the control law, its
+        limits in the saturation-aware term, its lever arms in the allocation);
+        default the plant's ``vehicle`` (no model error).
     coriolis : {"zero", "m2c"}
         C(nu) = 0 (the paper) or Fossen's m2c, in the plant and the control law.
     restoring : {"zero", "gvect"}
@@ -110,6 +114,7 @@ class LoopOptions:
     detector: Detector | None = None
     reference: Trajectory | None = None
     vehicle: Vehicle | None = None
+    model_vehicle: Vehicle | None = None
     gains: Gains | None = None
     coriolis: str = "zero"
     restoring: str = "zero"
@@ -129,6 +134,7 @@ class LoopOptions:
         _instance(self.detector, "detector", Detector)
         _instance(self.reference, "reference", Trajectory)
         _instance(self.vehicle, "vehicle", Vehicle)
+        _instance(self.model_vehicle, "model_vehicle", Vehicle)
         _instance(self.gains, "gains", Gains)
         choice(self.coriolis, "coriolis", CORIOLIS_OPTIONS)
         choice(self.restoring, "restoring", RESTORING_OPTIONS)
@@ -160,6 +166,11 @@ class LoopOptions:
     def plant_vehicle(self) -> Vehicle:
         """The vehicle (Table 2 unless set)."""
         return paper_vehicle() if self.vehicle is None else self.vehicle
+
+    @property
+    def controller_vehicle(self) -> Vehicle:
+        """The controller's model of the vehicle (the plant's unless set)."""
+        return self.plant_vehicle if self.model_vehicle is None else self.model_vehicle
 
     @property
     def loop_gains(self) -> Gains:

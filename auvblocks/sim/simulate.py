@@ -42,11 +42,19 @@ __all__ = [
     "SOLVERS",
     "PATHS",
     "event_times",
+    "MAX_ATOL",
+    "MAX_SAMPLES",
     "segment_grid",
     "default_solver",
 ]
 
 SOLVERS = ("Radau", "BDF", "LSODA", "RK45", "DOP853", "RK23")
+
+#: Largest absolute tolerance :class:`SolverOptions` accepts.
+MAX_ATOL = 1e-2
+
+#: Most output samples a scenario may ask for (duration / dt and the event samples).
+MAX_SAMPLES = 2_000_000
 
 #: How a scenario's closed loop is built: compiled from the diagram, or the diagram itself.
 PATHS = ("compiled", "diagram")
@@ -60,20 +68,57 @@ class SolverOptions:
     without ``solver`` takes :func:`default_solver` of its controller, chosen by
     the accuracy/cost study in ``analysis/solver_study.py`` (results in
     ``analysis/solver_study.md``).
+
+    Attributes
+    ----------
+    method : str
+        One of :data:`SOLVERS`.
+    rtol : float
+        Relative tolerance, in [1e-13, 0.1].
+    atol : float
+        Absolute tolerance, in (0, :data:`MAX_ATOL`]: above that the solver's error
+        control stops meaning anything for signals of the size this loop has.
+    max_step : float
+        Largest step [s], > 0 (inf: no limit); together with the horizon it must
+        leave at most :data:`MAX_EVALUATIONS`-sized work.
+    max_evaluations : int
+        Most right-hand-side evaluations a run may take (all segments together);
+        past it the run stops with a :class:`SimulationError` saying how far it got.
+        The default is far above what any paper-like scenario needs (about 1e5).
+    wall_time_limit : float or None
+        Most wall-clock time a run may take [s]; None: no limit.
     """
 
     method: str = "LSODA"
     rtol: float = 1e-6
     atol: float = 1e-8
     max_step: float = np.inf
+    max_evaluations: int = 5_000_000
+    wall_time_limit: float | None = None
 
     def __post_init__(self):
         choice(self.method, "solver.method", SOLVERS)
-        real(self.rtol, "solver.rtol", lo=0.0, lo_open=True, hi=0.1)
-        real(self.atol, "solver.atol", lo=0.0, lo_open=True)
-        real(self.max_step, "solver.max_step", lo=0.0, lo_open=True) if np.isfinite(
-            self.max_step
-        ) else None
+        object.__setattr__(self, "rtol", real(self.rtol, "solver.rtol", lo=1e-13, hi=0.1))
+        atol = real(self.atol, "solver.atol", lo=0.0, lo_open=True, hi=MAX_ATOL)
+        object.__setattr__(self, "atol", atol)
+        step = self.max_step
+        if (
+            isinstance(step, (int, float, np.number))
+            and not isinstance(step, bool)
+            and (step == np.inf)
+        ):
+            object.__setattr__(self, "max_step", np.inf)
+        else:
+            object.__setattr__(
+                self, "max_step", real(step, "solver.max_step", lo=0.0, lo_open=True)
+            )
+        n = self.max_evaluations
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+            raise ParameterError(f"solver.max_evaluations must be a positive integer, got {n!r}")
+        object.__setattr__(self, "max_evaluations", int(n))
+        if self.wall_time_limit is not None:
+            limit = real(self.wall_time_limit, "solver.wall_time_limit", lo=0.0, lo_open=True)
+            object.__setattr__(self, "wall_time_limit", limit)
 
 
 def default_solver(controller: str) -> SolverOptions:
@@ -146,6 +191,12 @@ class Scenario(LoopOptions):
                 f"got {self.fault_time} s"
             )
         dt = real(self.dt, "dt", lo=0.0, lo_open=True, hi=duration)
+        samples = duration / dt
+        if samples > MAX_SAMPLES:
+            raise ParameterError(
+                f"duration / dt = {duration:g} s / {dt:g} s needs {samples:.3g} output samples, "
+                f"more than the ceiling of {MAX_SAMPLES:,}; raise dt or shorten the run"
+            )
         object.__setattr__(self, "duration", duration)
         object.__setattr__(self, "dt", dt)
         choice(self.path, "path", PATHS)
@@ -266,7 +317,77 @@ class ScenarioResponse(ct.TimeResponseData):
     segments: NDArray[np.float64]
 
 
-def _segment_rhs(sys, compiled, b, disturbance, theta_index):
+class _WorkLimitError(Exception):
+    """Raised inside the right-hand side when a run exceeds its work budget."""
+
+
+class _Budget:
+    """Counts right-hand-side evaluations and watches the clock for one run."""
+
+    def __init__(self, opts: SolverOptions, start: float):
+        self.left = opts.max_evaluations
+        self.limit = opts.max_evaluations
+        self.deadline = None if opts.wall_time_limit is None else start + opts.wall_time_limit
+        self.t = 0.0
+
+    def spend(self, t: float) -> None:
+        self.t = t
+        self.left -= 1
+        if self.left < 0:
+            raise _WorkLimitError(
+                f"{self.limit:,} right-hand-side evaluations (solver.max_evaluations)"
+            )
+        if (
+            self.deadline is not None
+            and self.left % 256 == 0
+            and time.perf_counter() > (self.deadline)
+        ):
+            raise _WorkLimitError("its wall-time limit (solver.wall_time_limit)")
+
+
+def checked_disturbance(disturbance, ninputs: int):
+    """A disturbance wrapped so that every value is checked: shape (ninputs,), finite.
+
+    Parameters
+    ----------
+    disturbance : callable or None
+        ``disturbance(t) -> (ninputs,)`` [N, N m]; None for zero.
+    ninputs : int
+        The loop's number of external inputs.
+
+    Returns
+    -------
+    callable
+        Raises :class:`ParameterError` naming the time and what was wrong.
+    """
+    zero = np.zeros(ninputs)
+    if disturbance is None:
+        return lambda t: zero
+    if not callable(disturbance):
+        raise ParameterError(
+            f"disturbance must be a callable t -> ({ninputs},) array, got {disturbance!r}"
+        )
+    isfinite = math.isfinite
+
+    def d(t):
+        try:
+            v = np.asarray(disturbance(t), dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise ParameterError(
+                f"disturbance({t:.9g}) must return {ninputs} numbers, got an error: {exc}"
+            ) from exc
+        if v.shape != (ninputs,):
+            raise ParameterError(
+                f"disturbance({t:.9g}) must return shape ({ninputs},), got shape {v.shape}"
+            )
+        if not isfinite(v.sum()):
+            raise ParameterError(f"disturbance({t:.9g}) returned a non-finite value: {v.tolist()}")
+        return v
+
+    return d
+
+
+def _segment_rhs(sys, compiled, b, disturbance, theta_index, budget):
     """f(t, x) on a segment ending at b: sources read at their left limit at t = b."""
     cos, tol = math.cos, PITCH_SINGULARITY_TOL
     if compiled is not None:
@@ -277,11 +398,11 @@ def _segment_rhs(sys, compiled, b, disturbance, theta_index):
         def g(t, x):
             return sys.dynamics(t if t < b else b_minus, x, disturbance(t))
 
-    if theta_index is None:
-        return g
+    spend = budget.spend
 
     def f(t, x):
-        if abs(cos(x[theta_index])) < tol:
+        spend(t)
+        if theta_index is not None and abs(cos(x[theta_index])) < tol:
             raise SingularityError(
                 f"block 'plant' at t = {t:.9g} s: zyx Euler kinematics are singular at "
                 f"theta = {math.degrees(x[theta_index]):.6g} deg"
@@ -291,15 +412,23 @@ def _segment_rhs(sys, compiled, b, disturbance, theta_index):
     return f
 
 
-def _integrate(scenario, sys, compiled, disturbance, events):
+def _first_non_finite(t, X, labels) -> str:
+    bad = ~np.isfinite(X)
+    k = int(np.argmax(bad.any(axis=0)))
+    i = int(np.argmax(bad[:, k]))
+    return f"t = {t[k]:.9g} s, state {labels[i]!r}"
+
+
+def _integrate(scenario, sys, compiled, disturbance, events, start):
     """Integrate segment by segment; returns (t, X, segment sizes, nfev)."""
     opts = scenario.solver
     labels = list(sys.state_labels)
     theta_index = labels.index("plant_theta") if "plant_theta" in labels else None
+    budget = _Budget(opts, start)
     x = scenario.initial_state(sys)
     ts, xs, nfev = [], [], 0
     for a, b in zip(events[:-1], events[1:], strict=True):
-        rhs = _segment_rhs(sys, compiled, b, disturbance, theta_index)
+        rhs = _segment_rhs(sys, compiled, b, disturbance, theta_index, budget)
         grid = segment_grid(a, b, scenario.dt)
         try:
             sol = scipy.integrate.solve_ivp(
@@ -312,11 +441,26 @@ def _integrate(scenario, sys, compiled, disturbance, events):
                 atol=opts.atol,
                 max_step=opts.max_step,
             )
+        except _WorkLimitError as exc:
+            done = (budget.t - events[0]) / (events[-1] - events[0])
+            raise SimulationError(
+                f"scenario {scenario.name!r}: stopped at t = {budget.t:.6g} s "
+                f"({100 * done:.1f} % of the horizon) after {exc}"
+            ) from None
+        except ParameterError:
+            raise
         except AuvblocksError as exc:
             raise SimulationError(
                 f"scenario {scenario.name!r}: a block failed in segment [{a}, {b}] s "
                 f"with {opts.method}: {exc}"
             ) from exc
+        y = np.asarray(sol.y, dtype=float)
+        if y.size and not np.isfinite(y).all():
+            raise SimulationError(
+                f"scenario {scenario.name!r}: the state became non-finite at "
+                f"{_first_non_finite(sol.t, y, labels)}: the loop diverged (or a block "
+                "produced NaN)"
+            )
         if sol.status != 0:
             raise SimulationError(
                 f"scenario {scenario.name!r}: {opts.method} failed in segment [{a}, {b}] s "
@@ -325,9 +469,25 @@ def _integrate(scenario, sys, compiled, disturbance, events):
         nfev += sol.nfev
         st = np.asarray(sol.t, dtype=float)
         ts.append(st)
-        xs.append(np.asarray(sol.y, dtype=float).reshape(sys.nstates, st.size))
+        xs.append(y.reshape(sys.nstates, st.size))
         x = xs[-1][:, -1].copy()
     return np.concatenate(ts), np.concatenate(xs, axis=1), [len(s) for s in ts], nfev
+
+
+def _check_system(scenario: Scenario, system) -> ct.NonlinearIOSystem:
+    """A system passed to :func:`simulate` must be the scenario's loop (names and sizes)."""
+    if not isinstance(system, ct.InputOutputSystem) or not hasattr(system, "dynamics"):
+        raise ParameterError(f"system must be a python-control system, got {system!r}")
+    ref = closed_loop(scenario, name=scenario.name)
+    for what in ("input", "output", "state"):
+        got, want = list(getattr(system, f"{what}_labels")), list(getattr(ref, f"{what}_labels"))
+        if got != want:
+            raise ParameterError(
+                f"system must have the scenario's closed-loop {what}s ({len(want)}: "
+                f"{', '.join(want[:4])}, ...); got {len(got)}: {', '.join(got[:4])}"
+                f"{', ...' if len(got) > 4 else ''}"
+            )
+    return system
 
 
 def simulate(
@@ -357,18 +517,13 @@ def simulate(
     """
     if not isinstance(scenario, Scenario):
         raise ParameterError(f"scenario must be a Scenario, got {type(scenario).__name__}")
-    sys = scenario.system() if system is None else system
-    if disturbance is None:
-        zero = np.zeros(sys.ninputs)
-
-        def disturbance(t):
-            return zero
-
+    sys = scenario.system() if system is None else _check_system(scenario, system)
+    disturbance = checked_disturbance(disturbance, sys.ninputs)
     compiled = getattr(sys, "compiled", None)
     compiled = compiled if isinstance(compiled, CompiledLoop) else None
     events = event_times(scenario)
     start = time.perf_counter()
-    t, X, sizes, nfev = _integrate(scenario, sys, compiled, disturbance, events)
+    t, X, sizes, nfev = _integrate(scenario, sys, compiled, disturbance, events, start)
     U = np.stack([np.asarray(disturbance(tk), dtype=float) for tk in t], axis=1)
     # At an event the response holds two samples: the one that ends a segment must see
     # that segment's signals (the left limit) and the one that starts the next its
@@ -382,6 +537,13 @@ def simulate(
         Y = compiled.outputs(t_signals, X, U)
     else:
         Y = np.stack([sys.output(tk, X[:, k], U[:, k]) for k, tk in enumerate(t_signals)], axis=1)
+    if not np.isfinite(Y).all():
+        bad = ~np.isfinite(Y)
+        k = int(np.argmax(bad.any(axis=0)))
+        name = sys.output_labels[int(np.argmax(bad[:, k]))]
+        raise SimulationError(
+            f"scenario {scenario.name!r}: output {name!r} is non-finite at t = {t[k]:.9g} s"
+        )
     wall = time.perf_counter() - start
     resp = ScenarioResponse(
         t,
