@@ -15,6 +15,7 @@ declaration (``k_hat_*``, ``delta``).
 """
 
 from .blocks.faults import (
+    FAULT_SPEC_SYNTAX,
     MAX_FAULT_RECORDS,
     Bias,
     Detector,
@@ -27,6 +28,8 @@ from .blocks.faults import (
     detect,
     fault_detector,
     fault_schedule,
+    fault_spec,
+    parse_fault,
 )
 
 __all__ = [
@@ -42,4 +45,7 @@ __all__ = [
     "fault_schedule",
     "fault_detector",
     "MAX_FAULT_RECORDS",
+    "parse_fault",
+    "fault_spec",
+    "FAULT_SPEC_SYNTAX",
 ]

@@ -173,8 +173,8 @@ def test_allocation_block_gives_nan_for_an_unknown_delta(factory):
     """No allocation exists for delta = 4: the commands are NaN, never a silent clip
     (the simulation's finiteness check then names the time and signal)."""
     sys = factory(V)
-    assert np.all(np.isnan(sys.output(0.0, [], [10.0, 5.0, 4.0])))
-    assert np.all(np.isfinite(sys.output(0.0, [], [10.0, 5.0, 3.0])))
+    assert np.all(np.isnan(sys.output(0.0, [], [10.0, 5.0, 4.0, 1.0, 1.0, 1.0])))
+    assert np.all(np.isfinite(sys.output(0.0, [], [10.0, 5.0, 3.0, 1.0, 1.0, 1.0])))
 
 
 # ------------------------------------------------------------------ blocks ---------
@@ -191,11 +191,14 @@ def test_allocation_block_gives_nan_for_an_unknown_delta(factory):
 def test_allocation_block_switches_on_delta(factory, matrix_of, delta):
     sys = factory(V)
     assert isinstance(sys, ct.NonlinearIOSystem)
-    assert list(sys.input_labels) == ["tauc_Z", "tauc_M", "delta"]
+    assert list(sys.input_labels) == ["tauc_Z", "tauc_M", "delta", "k_hat_f", "k_hat_a", "k_hat_y"]
     assert list(sys.output_labels) == list(COMMANDS)
     tauc = np.array([37.0, -12.0])
     np.testing.assert_allclose(
-        sys.output(0.0, [], [*tauc, delta]), matrix_of(delta, L_f, L_a) @ tauc, rtol=0, atol=1e-12
+        sys.output(0.0, [], [*tauc, delta, 1.0, 1.0, 1.0]),
+        matrix_of(delta, L_f, L_a) @ tauc,
+        rtol=0,
+        atol=1e-12,
     )
 
 
@@ -205,3 +208,31 @@ def test_actuator_map_block_is_eq_13():
     assert list(sys.output_labels) == list(TAU)
     F = [12.0, -7.0, 4.0]
     np.testing.assert_allclose(sys.output(0.0, [], F), actuator_forces(F, L_f, L_a))
+
+
+# --------------------------------------------------- the loop's block = the library
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from auvblocks.allocation import LOOP_METHODS, allocate, allocation_block  # noqa: E402
+from auvblocks.faults import detect  # noqa: E402
+
+_levels = st.sampled_from([0.0, 0.3, 0.7, 1.0])
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    method=st.sampled_from(sorted(LOOP_METHODS)),
+    tau=st.tuples(st.floats(-150, 150), st.floats(-120, 120)),
+    k=st.tuples(_levels, _levels, _levels),
+)
+def test_loop_allocation_block_equals_the_library(method, tau, k):
+    """The compiled block computes what allocate() does, from delta and k_hat."""
+    k = np.array(k)
+    if method in ("nominal", "fault_tolerant", "pseudo_inverse"):
+        k[np.argsort(k)[1:]] = np.maximum(k[np.argsort(k)[1:]], 0.5)  # one fault at most
+    backend = "compiled" if method in ("bounded_least_squares", "qp") else "library"
+    expect = allocate(tau, method, effectiveness=k, vehicle=V, backend=backend)
+    block = allocation_block(V, method)
+    got = block.output(0.0, [], [tau[0], tau[1], float(detect(k)), *k])
+    np.testing.assert_allclose(got, expect, rtol=1e-9, atol=1e-9)

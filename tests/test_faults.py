@@ -25,6 +25,8 @@ from auvblocks.faults import (
     detect,
     fault_detector,
     fault_schedule,
+    fault_spec,
+    parse_fault,
 )
 from auvblocks.model.signals import DECLARED, FAULT_SIGNALS, K_HAT
 
@@ -243,3 +245,40 @@ def test_moving_the_onset_by_1ms_moves_the_response_by_about_1ms(fault):
 def test_bad_fault_arguments_raise(make, match):
     with pytest.raises(ParameterError, match=match):
         make()
+
+
+@pytest.mark.parametrize(
+    "spec, fault",
+    [
+        ("loss:aft@50", Loss("aft", at=50.0)),
+        ("loss:aft:0.5@40", Loss("aft", at=40.0, effectiveness=0.5)),
+        ("loss:front:0.5@40-80", Loss("front", at=40.0, effectiveness=0.5, until=80.0)),
+        ("stuck:surface@33", Stuck("surface", at=33.0)),
+        ("stuck:surface:5@33", Stuck("surface", at=33.0, value=5.0)),
+        ("bias:front:2.5@10", Bias("front", at=10.0, offset=2.5)),
+        ("slowed:aft:3@40", Slowed("aft", at=40.0, factor=3.0)),
+        ("intermittent:aft@10-20,30-40", Intermittent("aft", windows=[(10, 20), (30, 40)])),
+    ],
+)
+def test_fault_specs_round_trip(spec, fault):
+    assert parse_fault(spec) == fault
+    assert parse_fault(fault_spec(fault)) == fault
+
+
+@pytest.mark.parametrize(
+    "spec, match",
+    [
+        ("loss:aft", "@WHEN"),
+        ("leak:aft@3", "kind 'leak'"),
+        ("loss:keel@3", "actuator 'keel'"),
+        ("loss:aft:half@3", "the value"),
+        ("loss:aft@soon", "the onset"),
+        ("loss:aft:2@3", "effectiveness"),
+        ("bias:aft@3", "needs a value"),
+        ("intermittent:aft@10", "START-END"),
+        ("loss:aft@1-2,3-4", "only intermittent"),
+    ],
+)
+def test_bad_fault_specs_name_the_bad_part(spec, match):
+    with pytest.raises(ParameterError, match=match):
+        parse_fault(spec)

@@ -72,7 +72,7 @@ def _documented_parameters(doc: str) -> list[str]:
     for line in _section(doc, "Parameters") or []:
         if line and not line[0].isspace():
             head = line.split(" : ")[0]
-            names += [n.strip() for n in head.split(",")]
+            names += [n.strip().lstrip("*") for n in head.split(",")]
     return names
 
 

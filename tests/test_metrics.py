@@ -75,4 +75,30 @@ def test_bad_inputs_raise():
     with pytest.raises(ParameterError, match="equal length"):
         settling_time([0, 1, 2], [0, 1], 0.3)
     with pytest.raises(ParameterError, match="no output 'z'"):
+        paper_metrics(_Resp([0, 1], theta=[0, 0]), fault_time=None)
+    # a plain response without a scenario or health signals: the fault time is unknown
+    with pytest.raises(ParameterError, match="fault_time"):
         paper_metrics(_Resp([0, 1], theta=[0, 0]))
+    r = _Resp([0.0, 1.0, 2.0], z=[0, 0, 0], z_d=[0, 0, 0], theta=[0, 0, 0], theta_d=[0, 0, 0])
+    for bad in (float("nan"), 5.0, -1.0, True, "late"):
+        with pytest.raises(ParameterError, match="fault_time"):
+            paper_metrics(r, fault_time=bad)
+
+
+def test_fault_time_from_the_health_signals():
+    """A plain python-control response: the first drop of a health signal is the fault."""
+    t = np.linspace(0.0, 10.0, 11)
+    theta = np.radians(np.where(t < 4, 1.0, 3.0))
+    r = _Resp(
+        t,
+        z=0 * t,
+        z_d=0 * t,
+        theta=theta,
+        theta_d=0 * t,
+        health_f=np.ones(11),
+        health_a=np.where(t < 4, 1.0, 0.0),
+        health_y=np.ones(11),
+    )
+    m = paper_metrics(r)
+    assert m.pitch_pre_fault_peak_deg == pytest.approx(1.0)
+    assert m.pitch_post_fault_peak_deg == pytest.approx(3.0)

@@ -11,11 +11,13 @@ from numpy.typing import NDArray
 from .._checks import choice
 from ..exceptions import ParameterError
 from ..model import kernels as _k
+from ..model.allocation import bounded_allocate_kernel
 from ..model.params import Vehicle
 from ..model.signals import (
     COMMANDS,
     DELTA_SIGNAL,
     FAULT_STATES,
+    K_HAT,
     MAIN_THRUST,
     OUTPUTS,
     TAU,
@@ -37,6 +39,8 @@ __all__ = [
     "nominal_allocation",
     "pseudo_inverse_allocation",
     "ALLOCATION_MATRICES",
+    "LOOP_METHODS",
+    "allocation_block",
 ]
 
 #: How the control surface's moment scales with surge speed (see :func:`actuator_map`).
@@ -205,21 +209,121 @@ def actuator_map_output(t, x, u, p, w, y):
         y[0] = u[i_x]
 
 
+#: The allocation methods the loop runs (and their kernel code): the switched matrices
+#: of Eqs. 14/18 and the pseudo-inverse (by the detected fault state delta), and the
+#: effectiveness-aware and bounded methods of :mod:`auvblocks.allocation` (by the
+#: detected effectiveness k_hat), all compiled.
+LOOP_METHODS = {
+    "nominal": 0,
+    "fault_tolerant": 1,
+    "pseudo_inverse": 2,
+    "weighted_pseudo_inverse": 3,
+    "redistributed": 4,
+    "daisy_chain": 5,
+    "bounded_least_squares": 6,
+    "qp": 6,
+}
+
+# parameter layout: [code, L_f, L_a, lim_f, lim_a, lim_y, B_bar(0..3) (4 x 6)]
+_B0 = 6
+
+
+@_k.jit
+def _effective(p, u):
+    """T diag(k_hat) from the lever arms in p and the k_hat inputs u[3:6]."""
+    Tk = np.empty((2, 3))
+    Tk[0, 0], Tk[0, 1], Tk[0, 2] = u[3], u[4], 0.0
+    Tk[1, 0], Tk[1, 1], Tk[1, 2] = -p[1] * u[3], p[2] * u[4], u[5]
+    return Tk
+
+
+@_k.jit
+def _pinv_columns(Tk, use):
+    """pinv of Tk with the columns not in ``use`` set to zero (their rows come out zero)."""
+    A = Tk.copy()
+    for j in range(3):
+        if not use[j]:
+            A[0, j] = 0.0
+            A[1, j] = 0.0
+    return np.linalg.pinv(A)
+
+
+@_k.jit
+def _redistributed(Tk, k, lim, tau, y):
+    free = k > 0.0
+    for j in range(3):
+        y[j] = 0.0
+    for _ in range(4):
+        if not free.any():
+            break
+        rest = tau.copy()
+        for j in range(3):
+            if not free[j]:
+                rest[0] -= Tk[0, j] * y[j]
+                rest[1] -= Tk[1, j] * y[j]
+        P = _pinv_columns(Tk, free)
+        for j in range(3):
+            if free[j]:
+                y[j] = P[j, 0] * rest[0] + P[j, 1] * rest[1]
+        over = False
+        for j in range(3):
+            if free[j] and abs(y[j]) > lim[j]:
+                y[j] = np.copysign(lim[j], y[j])
+                free[j] = False
+                over = True
+        if not over:
+            break
+
+
+@_k.jit
+def _daisy_chain(Tk, k, lim, tau, y):
+    y[2] = min(max(tau[1] / k[2], -lim[2]), lim[2]) if k[2] > 0.0 else 0.0
+    rest0 = tau[0] - Tk[0, 2] * y[2]
+    rest1 = tau[1] - Tk[1, 2] * y[2]
+    use = np.array([k[0] > 0.0, k[1] > 0.0, False])
+    P = _pinv_columns(Tk, use)
+    for j in range(2):
+        v = P[j, 0] * rest0 + P[j, 1] * rest1
+        y[j] = min(max(v, -lim[j]), lim[j])
+
+
 @_k.jit
 def allocation_output(t, x, u, p, w, y):
-    """u_cmd = B_bar(delta) [tauc_Z, tauc_M]; p holds B_bar(0) .. B_bar(3) (4x3x2)."""
-    d = u[2]
-    if not (d == 0.0 or d == 1.0 or d == 2.0 or d == 3.0):
+    """u_cmd from [tauc_Z, tauc_M, delta, k_hat_f, k_hat_a, k_hat_y] by the method p[0].
+
+    Methods 0-2 switch a matrix B_bar(delta) (a delta other than 0-3 gives NaN: there
+    is no allocation for it); 3 is the effectiveness-weighted pseudo-inverse; 4 the
+    redistributed pseudo-inverse; 5 the daisy chain; 6 the exact bounded least squares.
+    """
+    code = int(p[0])
+    if code <= 2:
+        d = u[2]
+        if not (d == 0.0 or d == 1.0 or d == 2.0 or d == 3.0):
+            for i in range(3):
+                y[i] = np.nan
+            return
+        k = int(d)
+        B = p[_B0 + 6 * k : _B0 + 6 * k + 6].reshape((3, 2))
         for i in range(3):
-            y[i] = np.nan
+            y[i] = B[i, 0] * u[0] + B[i, 1] * u[1]
         return
-    k = int(d)
-    B = p[6 * k : 6 * k + 6].reshape((3, 2))
-    for i in range(3):
-        y[i] = B[i, 0] * u[0] + B[i, 1] * u[1]
+    Tk = _effective(p, u)
+    tau = np.array([u[0], u[1]])
+    kh = u[3:6]
+    lim = p[3:6]
+    if code == 3:
+        P = _pinv_columns(Tk, kh > 0.0)
+        for i in range(3):
+            y[i] = P[i, 0] * tau[0] + P[i, 1] * tau[1]
+    elif code == 4:
+        _redistributed(Tk, kh.copy(), lim, tau, y)
+    elif code == 5:
+        _daisy_chain(Tk, kh, lim, tau, y)
+    else:
+        bounded_allocate_kernel(Tk, tau, -lim, lim, y)
 
 
-#: allocation name -> B_bar(delta) for delta = 0, 1, 2
+#: allocation name -> B_bar(delta) for delta = 0, 1, 2, 3 (the switched methods)
 ALLOCATION_MATRICES = {
     "nominal": lambda delta, L_f, L_a: allocation_matrix(0, L_f, L_a),
     "fault_tolerant": allocation_matrix,
@@ -227,15 +331,42 @@ ALLOCATION_MATRICES = {
 }
 
 
-def _switched_allocation(method: str, vehicle: Vehicle, name: str) -> ct.NonlinearIOSystem:
-    matrix_of = ALLOCATION_MATRICES[method]
-    mats = [matrix_of(k, vehicle.L_f, vehicle.L_a) for k in sorted(FAULT_STATES)]
-    kernel = BlockKernel(
-        Kind.ALLOCATION, np.concatenate([m.ravel() for m in mats]), allocation_output
+def allocation_block(
+    vehicle: Vehicle, method: str = "fault_tolerant", *, name: str = "allocation"
+) -> ct.NonlinearIOSystem:
+    """The allocation block of any loop method (:data:`LOOP_METHODS`).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The controller's model: lever arms L_f, L_a and the actuator limits.
+    method : str
+        A key of :data:`LOOP_METHODS`.
+    name : str
+        Block name.
+
+    Returns
+    -------
+    ct.NonlinearIOSystem
+        Inputs ``tauc_Z`` [N], ``tauc_M`` [N m], ``delta`` and ``k_hat_f``,
+        ``k_hat_a``, ``k_hat_y`` (the detected state); outputs ``u_f``, ``u_a`` [N],
+        ``u_y`` [N m].
+    """
+    choice(method, "allocation", tuple(LOOP_METHODS))
+    switched = ALLOCATION_MATRICES.get(method, allocation_matrix)
+    mats = [switched(k, vehicle.L_f, vehicle.L_a) for k in sorted(FAULT_STATES)]
+    params = np.concatenate(
+        [[LOOP_METHODS[method], vehicle.L_f, vehicle.L_a], vehicle.limits]
+        + [m.ravel() for m in mats]
     )
+    kernel = BlockKernel(Kind.ALLOCATION, params, allocation_output)
     return kernel_system(
-        kernel, inputs=["tauc_Z", "tauc_M", DELTA_SIGNAL], outputs=COMMANDS, name=name
+        kernel, inputs=["tauc_Z", "tauc_M", DELTA_SIGNAL, *K_HAT], outputs=COMMANDS, name=name
     )
+
+
+def _switched_allocation(method: str, vehicle: Vehicle, name: str) -> ct.NonlinearIOSystem:
+    return allocation_block(vehicle, method, name=name)
 
 
 def fault_tolerant_allocation(

@@ -55,6 +55,9 @@ __all__ = [
     "fault_detector",
     "detect",
     "MAX_FAULT_RECORDS",
+    "parse_fault",
+    "fault_spec",
+    "FAULT_SPEC_SYNTAX",
 ]
 
 #: Most (onset, end) records a schedule may hold (faults, windows and declarations).
@@ -719,3 +722,128 @@ def fault_detector(
         raise ParameterError(f"detector must be a Detector, got {detector!r}")
     kernel = BlockKernel(Kind.DETECTOR, [detector.threshold], detector_output)
     return kernel_system(kernel, inputs=DECLARED, outputs=K_HAT + (DELTA_SIGNAL,), name=name)
+
+
+#: The command line's fault syntax (``auvblocks sweep --fault SPEC``).
+FAULT_SPEC_SYNTAX = (
+    "KIND:ACTUATOR[:VALUE]@WHEN, KIND one of loss, stuck, bias, slowed, intermittent; "
+    "ACTUATOR one of front, aft, surface; WHEN a time [s] or START-END; e.g. loss:aft@50 "
+    "(total loss), loss:aft:0.5@40 (half), stuck:surface@33, stuck:surface:5@33, "
+    "bias:front:2.5@10, slowed:aft:3@40-80, intermittent:aft@10-20,30-40"
+)
+
+
+def _spec_number(text: str, part: str, spec: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise ParameterError(
+            f"fault spec {spec!r}: {part} must be a number, got {text!r}"
+        ) from None
+    if not math.isfinite(value):
+        raise ParameterError(f"fault spec {spec!r}: {part} must be finite, got {text!r}")
+    return value
+
+
+def _spec_window(text: str, spec: str) -> tuple[float, float | None]:
+    a, sep, b = text.partition("-")
+    start = _spec_number(a, "the onset", spec)
+    return start, (_spec_number(b, "the end", spec) if sep else None)
+
+
+def parse_fault(spec: str) -> Fault:
+    """A fault from its command-line spelling (:data:`FAULT_SPEC_SYNTAX`).
+
+    Parameters
+    ----------
+    spec : str
+        E.g. ``"loss:aft:0.5@40"`` or ``"stuck:surface@33"``.
+
+    Returns
+    -------
+    Fault
+
+    Raises
+    ------
+    ParameterError
+        Naming the part of the spec that is wrong.
+    """
+    if not isinstance(spec, str):
+        raise ParameterError(f"a fault spec must be a str, got {spec!r}")
+    head, at, when = spec.partition("@")
+    if not at or not when:
+        raise ParameterError(
+            f"fault spec {spec!r}: missing '@WHEN' (the onset); the syntax is {FAULT_SPEC_SYNTAX}"
+        )
+    parts = head.split(":")
+    kind = parts[0].lower()
+    kinds = ("loss", "stuck", "bias", "slowed", "intermittent")
+    if kind not in kinds:
+        raise ParameterError(
+            f"fault spec {spec!r}: kind {parts[0]!r} is not one of {', '.join(kinds)}"
+        )
+    if len(parts) < 2 or parts[1] not in ACTUATOR_BY_NAME:
+        got = parts[1] if len(parts) > 1 else ""
+        raise ParameterError(
+            f"fault spec {spec!r}: actuator {got!r} is not one of front, aft, surface"
+        )
+    if len(parts) > 3:
+        raise ParameterError(f"fault spec {spec!r}: too many ':' parts")
+    actuator = parts[1]
+    value = _spec_number(parts[2], "the value", spec) if len(parts) == 3 else None
+    try:
+        if kind == "intermittent":
+            windows = [_spec_window(w, spec) for w in when.split(",")]
+            if any(b is None for _, b in windows):
+                raise ParameterError(
+                    f"fault spec {spec!r}: intermittent windows are START-END pairs"
+                )
+            return Intermittent(actuator, windows=windows)
+        if "," in when:
+            raise ParameterError(f"fault spec {spec!r}: only intermittent takes several windows")
+        start, end = _spec_window(when, spec)
+        if kind == "loss":
+            return Loss(actuator, start, 0.0 if value is None else value, end)
+        if kind == "stuck":
+            return Stuck(actuator, start, value, end)
+        if value is None:
+            raise ParameterError(f"fault spec {spec!r}: {kind} needs a value ({kind}:ACT:VALUE@T)")
+        if kind == "bias":
+            return Bias(actuator, start, value, end)
+        return Slowed(actuator, start, value, end)
+    except ParameterError as exc:
+        if str(exc).startswith("fault spec"):
+            raise
+        raise ParameterError(f"fault spec {spec!r}: {exc}") from None
+
+
+def fault_spec(fault: Fault) -> str:
+    """The command-line spelling of a fault (the inverse of :func:`parse_fault`).
+
+    Parameters
+    ----------
+    fault : Fault
+        Any fault kind.
+
+    Returns
+    -------
+    str
+    """
+
+    def when(a, b):
+        return f"{a:g}" if b is None or math.isinf(b) else f"{a:g}-{b:g}"
+
+    if isinstance(fault, Intermittent):
+        wins = ",".join(when(a, b) for a, b in fault.windows_)
+        return f"intermittent:{fault.actuator}@{wins}"
+    if isinstance(fault, Loss):
+        val = "" if fault.effectiveness == 0.0 else f":{fault.effectiveness:g}"
+        return f"loss:{fault.actuator}{val}@{when(fault.at, fault.until)}"
+    if isinstance(fault, Stuck):
+        val = "" if fault.value is None else f":{fault.value:g}"
+        return f"stuck:{fault.actuator}{val}@{when(fault.at, fault.until)}"
+    if isinstance(fault, Bias):
+        return f"bias:{fault.actuator}:{fault.offset:g}@{when(fault.at, fault.until)}"
+    if isinstance(fault, Slowed):
+        return f"slowed:{fault.actuator}:{fault.factor:g}@{when(fault.at, fault.until)}"
+    raise ParameterError(f"not a fault: {fault!r}")

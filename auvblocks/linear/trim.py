@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass, field
+from typing import Any
 
 import control as ct
 import numpy as np
@@ -79,7 +80,7 @@ def analysis_diagram(
     depth: float = 50.0,
     fault: int = 0,
     name: str | None = None,
-    **fields,
+    **fields: Any,
 ) -> ct.InterconnectedSystem:
     """The Figure 5 closed loop set up for trimming and linearisation.
 

@@ -19,7 +19,9 @@ _MARKER = "auvblocks-kernel-sources.sha256"
 
 
 def sources_fingerprint(package: Path = PACKAGE) -> str:
-    """SHA-256 over the package's Python sources (paths and contents), in path order.
+    """SHA-256 over the package's sources that numba compiles (paths and contents).
+
+    A file counts when it imports numba or uses the package's ``jit`` decorator.
 
     Parameters
     ----------
@@ -32,8 +34,11 @@ def sources_fingerprint(package: Path = PACKAGE) -> str:
     """
     h = hashlib.sha256()
     for path in sorted(package.rglob("*.py")):
+        text = path.read_bytes()
+        if b"numba" not in text and b"jit" not in text:
+            continue
         h.update(str(path.relative_to(package)).encode())
-        h.update(path.read_bytes())
+        h.update(text)
     return h.hexdigest()
 
 

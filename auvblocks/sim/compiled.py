@@ -26,6 +26,7 @@ integrates.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import control as ct
 import numpy as np
@@ -562,7 +563,7 @@ def compile_loop(
 
 
 def compiled_closed_loop(
-    options: LoopOptions | None = None, *, name: str = "auv", **fields
+    options: LoopOptions | None = None, *, name: str = "auv", **fields: Any
 ) -> ct.NonlinearIOSystem:
     """The closed loop of Figure 5, compiled: ``compile_loop(closed_loop(...))``.
 

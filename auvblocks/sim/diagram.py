@@ -12,16 +12,12 @@
 from __future__ import annotations
 
 import warnings
+from typing import Any
 
 import control as ct
 
 from ..blocks.actuators import actuator, removed_actuator
-from ..blocks.allocation import (
-    actuator_map,
-    fault_tolerant_allocation,
-    nominal_allocation,
-    pseudo_inverse_allocation,
-)
+from ..blocks.allocation import actuator_map, allocation_block
 from ..blocks.controllers import model_based_pid, saturation_aware_pid
 from ..blocks.faults import fault_detector, fault_schedule
 from ..blocks.main_thruster import main_thruster as main_thruster_block
@@ -80,14 +76,8 @@ DIAGRAM_OUTPUTS = (
     + K_HAT
 )
 
-_ALLOCATION_FACTORIES = {
-    "nominal": nominal_allocation,
-    "fault_tolerant": fault_tolerant_allocation,
-    "pseudo_inverse": pseudo_inverse_allocation,
-}
 
-
-def loop_options(options: LoopOptions | None = None, **fields) -> LoopOptions:
+def loop_options(options: LoopOptions | None = None, **fields: Any) -> LoopOptions:
     """A :class:`LoopOptions` from an options object and/or its fields.
 
     Parameters
@@ -135,7 +125,9 @@ def diagram_outputs(options: LoopOptions) -> tuple[str, ...]:
     return DIAGRAM_OUTPUTS + ((MAIN_THRUST,) if options.main_thruster is not None else ())
 
 
-def diagram_blocks(options: LoopOptions | None = None, **fields) -> dict[str, ct.NonlinearIOSystem]:
+def diagram_blocks(
+    options: LoopOptions | None = None, **fields: Any
+) -> dict[str, ct.NonlinearIOSystem]:
     """The blocks of Figure 5, by name, before they are wired.
 
     Parameters
@@ -157,7 +149,7 @@ def diagram_blocks(options: LoopOptions | None = None, **fields) -> dict[str, ct
     blocks = {
         "reference": reference_block(opts.trajectory),
         "controller": law(model, gains, coriolis=opts.coriolis),
-        "allocation": _ALLOCATION_FACTORIES[opts.allocation_method](model),
+        "allocation": allocation_block(model, opts.allocation_method),
     }
     for act in ACTUATOR_TABLE:
         if opts.remove_failed and failed == act.index:
@@ -201,7 +193,7 @@ def checked_interconnect(blocks, *, inputs, outputs, name: str = "auv", **kwargs
 
 
 def closed_loop(
-    options: LoopOptions | None = None, *, name: str = "auv", **fields
+    options: LoopOptions | None = None, *, name: str = "auv", **fields: Any
 ) -> ct.InterconnectedSystem:
     """The closed loop of Figure 5 as one python-control system.
 

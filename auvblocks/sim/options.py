@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 from .._checks import choice, real
 from ..blocks.actuators import ACTUATOR_MODELS
-from ..blocks.allocation import ALLOCATION_MATRICES, SURFACE_AUTHORITY_OPTIONS
+from ..blocks.allocation import LOOP_METHODS, SURFACE_AUTHORITY_OPTIONS
 from ..blocks.controllers import CONTROLLERS
 from ..blocks.faults import Detector, Fault, FaultSchedule, Loss
 from ..blocks.main_thruster import SurgeLoop
@@ -26,7 +26,7 @@ from ..model.signals import FAULT_NAMES
 __all__ = ["LoopOptions", "ALLOCATIONS", "default_allocation", "MAX_SPEED"]
 
 #: The allocation methods the loop can use.
-ALLOCATIONS = tuple(ALLOCATION_MATRICES)
+ALLOCATIONS = tuple(LOOP_METHODS)
 
 #: Largest surge speed a loop description accepts [m/s] (the main thruster's 200 N
 #: limit holds the Table 2 hull up to about 2.4 m/s).
@@ -64,7 +64,8 @@ class LoopOptions:
     ----------
     controller : {"baseline", "proposed"}
         Model-based PID (Eq. 3) or the saturation-aware law (Eq. 30).
-    allocation : {None, "nominal", "fault_tolerant", "pseudo_inverse"}
+    allocation : str, optional
+        One of :data:`ALLOCATIONS` (the methods of :mod:`auvblocks.allocation`);
         None: the paper's pairing (:func:`default_allocation`); see
         :attr:`allocation_method`.
     actuator_model : {"filter_then_saturate", "saturate_then_filter"}
