@@ -21,7 +21,7 @@ import control as ct
 
 from ..blocks.actuators import ACTUATOR_MODELS
 from ..sim.jit import EXPECTED_COMPILE_S, kernels_cold, warmup
-from ..sim.metrics import PaperMetrics, paper_metrics
+from ..sim.metrics import PaperMetrics, paper_metrics, saturation_metrics
 from ..sim.simulate import paper_scenarios, simulate
 
 __all__ = [
@@ -112,7 +112,8 @@ def run_scenarios(
     metrics : dict
         Name -> :class:`~auvblocks.sim.metrics.PaperMetrics`.
     runs : dict
-        Name -> wall time, right-hand-side evaluations and solver settings.
+        Name -> wall time, right-hand-side evaluations, solver settings and the
+        saturation metrics (:func:`~auvblocks.sim.metrics.saturation_metrics`).
     """
     scenarios = paper_scenarios(actuator_model, **scenario_kwargs)
     names = list(scenarios) if names is None else list(names)
@@ -126,6 +127,7 @@ def run_scenarios(
             "rhs_evaluations": int(resp.nfev),
             "solver": scenarios[name].solver.method,
             "rtol": scenarios[name].solver.rtol,
+            "saturation": saturation_metrics(resp).as_dict(),
         }
         if verbose:
             print(

@@ -93,7 +93,7 @@ class SolverOptions:
     rtol: float = 1e-6
     atol: float = 1e-8
     max_step: float = np.inf
-    max_evaluations: int = 5_000_000
+    max_evaluations: int = 2_000_000
     wall_time_limit: float | None = None
 
     def __post_init__(self):
