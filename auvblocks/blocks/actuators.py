@@ -28,8 +28,11 @@ those of the fault-free model.
 
 from __future__ import annotations
 
+from typing import Any
+
 import control as ct
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from .._checks import choice
 from ..model import kernels as _k
@@ -52,8 +55,21 @@ __all__ = [
 ACTUATOR_MODELS = ("filter_then_saturate", "saturate_then_filter")
 
 
-def saturate(u, limit):
-    """Symmetric saturation sign(u) min(|u|, limit) (Eq. 36)."""
+def saturate(u: ArrayLike, limit: ArrayLike) -> NDArray[np.float64]:
+    """Symmetric saturation sign(u) min(|u|, limit) (Eq. 36).
+
+    Parameters
+    ----------
+    u : array_like
+        Command(s) [N or N m].
+    limit : array_like
+        Symmetric limit(s), >= 0 [N or N m].
+
+    Returns
+    -------
+    numpy.ndarray
+        ``u`` clipped to [-limit, limit].
+    """
     return np.clip(u, -limit, limit)
 
 
@@ -66,8 +82,31 @@ def actuator_rhs(
     a2: float,
     limit: float,
     model: str,
-):
-    """Derivatives (xi_dot, xi_ddot) of the actuator lag 1/(1 + a1 s + a2 s^2)."""
+) -> tuple[float, float]:
+    """Derivatives (xi_dot, xi_ddot) of the actuator lag 1/(1 + a1 s + a2 s^2).
+
+    Parameters
+    ----------
+    xi, xi_dot : float
+        Filter state and its rate [N or N m; per s].
+    u : float
+        Command [N or N m].
+    healthy : float
+        1 while the actuator works, 0 once it has failed (the filter is frozen).
+    a1, a2 : float
+        Lag coefficients [s, s^2].
+    limit : float
+        Saturation limit [N or N m].
+    model : {"filter_then_saturate", "saturate_then_filter"}
+        Which reading of Eqs. 36-39 (see the module docstring).
+
+    Returns
+    -------
+    xi_dot : float
+        [N/s or N m/s].
+    xi_ddot : float
+        [N/s^2 or N m/s^2].
+    """
     return _k.actuator_rhs(
         float(xi),
         float(xi_dot),
@@ -80,8 +119,29 @@ def actuator_rhs(
     )
 
 
-def actuator_output(xi: float, xi_dot: float, healthy: float, limit: float, model: str):
-    """Physical output and its rate (F, F_dot) of one actuator."""
+def actuator_output(
+    xi: float, xi_dot: float, healthy: float, limit: float, model: str
+) -> tuple[float, float]:
+    """Physical output and its rate (F, F_dot) of one actuator.
+
+    Parameters
+    ----------
+    xi, xi_dot : float
+        Filter state and its rate [N or N m; per s].
+    healthy : float
+        1 while the actuator works, 0 once it has failed (both outputs zero).
+    limit : float
+        Saturation limit [N or N m].
+    model : {"filter_then_saturate", "saturate_then_filter"}
+        Which reading of Eqs. 36-39 (see the module docstring).
+
+    Returns
+    -------
+    F : float
+        Output [N or N m].
+    F_dot : float
+        Output rate [N/s or N m/s].
+    """
     return _k.actuator_output(
         float(xi), float(xi_dot), float(healthy), float(limit), model != "saturate_then_filter"
     )
@@ -204,7 +264,7 @@ def removed_actuator_output(t, x, u, p, w, y):
     y[1] = 0.0
 
 
-def thruster(which: str, vehicle: Vehicle, **kwargs) -> ct.NonlinearIOSystem:
+def thruster(which: str, vehicle: Vehicle, **kwargs: Any) -> ct.NonlinearIOSystem:
     """A vertical tunnel thruster, ``which`` in {"f", "a"} (Eqs. 37-38).
 
     Parameters
@@ -224,7 +284,7 @@ def thruster(which: str, vehicle: Vehicle, **kwargs) -> ct.NonlinearIOSystem:
     return actuator(which, vehicle, **kwargs)
 
 
-def control_surface(vehicle: Vehicle, **kwargs) -> ct.NonlinearIOSystem:
+def control_surface(vehicle: Vehicle, **kwargs: Any) -> ct.NonlinearIOSystem:
     """The pitch control surface (Eq. 39).
 
     Parameters

@@ -6,7 +6,7 @@ import math
 
 import control as ct
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from .._checks import choice
 from ..exceptions import ParameterError
@@ -47,22 +47,44 @@ __all__ = [
 SURFACE_AUTHORITY_OPTIONS = ("constant", "speed_squared")
 
 
-def actuator_forces(F, L_f: float, L_a: float) -> NDArray[np.float64]:
+def actuator_forces(F: ArrayLike, L_f: float, L_a: float) -> NDArray[np.float64]:
     """tau = [0, 0, F_f + F_a, 0, M_y + L_a F_a - L_f F_f, 0] (Eq. 13).
 
-    ``F`` is [F_f, F_a, M_y] [N, N, N m]. Heave is positive down and pitch
-    positive nose-up, so the aft thruster (behind the origin) pitches the nose up.
+    Heave is positive down and pitch positive nose-up, so the aft thruster
+    (behind the origin) pitches the nose up.
+
+    Parameters
+    ----------
+    F : array_like, shape (3,)
+        Actuator outputs [F_f, F_a, M_y] [N, N, N m].
+    L_f, L_a : float
+        Lever arms of the front and aft thrusters [m].
+
+    Returns
+    -------
+    (6,) array
+        Generalised force tau [N, N, N, N m, N m, N m].
     """
     F_f, F_a, M_y = (float(f) for f in F)
     return _k.actuator_forces(F_f, F_a, M_y, float(L_f), float(L_a))
 
 
 def configuration_matrix(L_f: float, L_a: float) -> NDArray[np.float64]:
-    """T with [tau_Z, tau_M] = T [F_f, F_a, M_y] (the non-zero rows of Eq. 13)."""
+    """T with [tau_Z, tau_M] = T [F_f, F_a, M_y] (the non-zero rows of Eq. 13).
+
+    Parameters
+    ----------
+    L_f, L_a : float
+        Lever arms of the front and aft thrusters [m].
+
+    Returns
+    -------
+    (2, 3) array
+    """
     return np.array([[1.0, 1.0, 0.0], [-L_f, L_a, 1.0]])
 
 
-def fault_state(delta) -> int:
+def fault_state(delta: float) -> int:
     """Validate a fault state: 0 (none), 1 (aft), 2 (surface) or 3 (front failed).
 
     Parameters
@@ -90,7 +112,7 @@ def fault_state(delta) -> int:
     return k
 
 
-def allocation_matrix(delta, L_f: float, L_a: float) -> NDArray[np.float64]:
+def allocation_matrix(delta: float, L_f: float, L_a: float) -> NDArray[np.float64]:
     """B_bar(delta), with [u_f, u_a, u_y] = B_bar [tau_c_Z, tau_c_M] (Eqs. 14, 18).
 
     delta = 0: thrust split so that the thrusters make no moment, surface makes
@@ -121,8 +143,20 @@ def allocation_matrix(delta, L_f: float, L_a: float) -> NDArray[np.float64]:
     return np.array([[L_a, -1.0], [L_f, 1.0], [0.0, 0.0]]) / L
 
 
-def pseudo_inverse_matrix(delta, L_f: float, L_a: float) -> NDArray[np.float64]:
-    """Moore-Penrose allocation pinv(T W(delta)) with the failed actuator's column removed."""
+def pseudo_inverse_matrix(delta: float, L_f: float, L_a: float) -> NDArray[np.float64]:
+    """Moore-Penrose allocation pinv(T W(delta)) with the failed actuator's column removed.
+
+    Parameters
+    ----------
+    delta : int
+        Fault state.
+    L_f, L_a : float
+        Lever arms of the front and aft thrusters [m].
+
+    Returns
+    -------
+    (3, 2) array
+    """
     k = fault_state(delta)
     T = configuration_matrix(L_f, L_a)
     failed = fault_index(FAULT_STATES[k][1])
@@ -147,6 +181,10 @@ def surface_authority_gain(
     surface_authority : {"constant", "speed_squared"}
         ``"constant"`` is the paper's model (the surface makes M_y at any speed);
         ``"speed_squared"`` makes it a lifting surface: no moment at hover.
+
+    Returns
+    -------
+    float
     """
     if surface_authority == "constant":
         return 1.0
@@ -174,6 +212,12 @@ def actuator_map(
         If ``"speed_squared"`` the block has an extra input ``u`` [m/s] and the
         surface's moment is (u / surface_ref_speed)^2 M_y. Default: constant, as
         in the paper.
+    name : str
+        Block name.
+
+    Returns
+    -------
+    ct.NonlinearIOSystem
 
     Notes
     -----

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import control as ct
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from .._checks import choice
 from ..blocks.plant import CORIOLIS_OPTIONS
@@ -30,16 +30,16 @@ _DELTA_HAT = tuple(f"Delta_hat_{d}" for d in DOF)
 
 
 def pid_law(
-    eta,
-    nu,
-    eta_d,
-    eta_d_dot,
-    eta_d_ddot,
-    Delta_hat,
+    eta: ArrayLike,
+    nu: ArrayLike,
+    eta_d: ArrayLike,
+    eta_d_dot: ArrayLike,
+    eta_d_ddot: ArrayLike,
+    Delta_hat: ArrayLike,
     vehicle: Vehicle,
     gains: Gains,
     coriolis: str = "zero",
-):
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Model-based PID of Eq. 3 (Fossen's design, with the estimate of Eq. 4).
 
     eta_t = eta - eta_d, eta_t_dot = J nu - eta_d_dot,
@@ -48,6 +48,23 @@ def pid_law(
     s = eta_t_dot + Lambda eta_t,
 
     tau_c = M nu_r_dot + C(nu) nu_r + D(nu) nu_r - J^T (Kp eta_t + Kd s + Delta_hat).
+
+    Parameters
+    ----------
+    eta : array_like, shape (6,)
+        Position and attitude [m, rad].
+    nu : array_like, shape (6,)
+        Body velocities [m/s, rad/s].
+    eta_d, eta_d_dot, eta_d_ddot : array_like, shape (6,)
+        Desired position and its first two derivatives [m, rad; per s; per s^2].
+    Delta_hat : array_like, shape (6,)
+        Disturbance estimate of Eq. 4 [N, N m].
+    vehicle : Vehicle
+        Supplies M, D_lin and D_quad.
+    gains : Gains
+        Supplies Kp, Lambda and Kd.
+    coriolis : {"zero", "m2c"}
+        Coriolis model of the law: none (the paper) or Fossen's ``m2c``.
 
     Returns
     -------
@@ -83,10 +100,28 @@ def _as_vectors(*arrays):
     return out
 
 
-def saturation_sum(F, F_dot, limits, k, lam: float) -> float:
+def saturation_sum(
+    F: ArrayLike, F_dot: ArrayLike, limits: ArrayLike, k: ArrayLike, lam: float
+) -> float:
     """Sigma = sum_i k_i exp(lam (F_i^2 - F_lim,i^2)) 2 lam F_i F_dot_i (Eq. 31's extra term).
 
-    This is d/dt of the barrier eps_tilde of Eq. 26.
+    This is d/dt of the barrier eps_tilde of Eq. 26. The four arrays broadcast together.
+
+    Parameters
+    ----------
+    F, F_dot : array_like
+        Actuator outputs and their rates [N or N m; per s].
+    limits : array_like
+        Actuator limits F_lim,i [N or N m].
+    k : array_like
+        Weights k_i of the exponential terms.
+    lam : float
+        Sensitivity lambda [1/N^2].
+
+    Returns
+    -------
+    float
+        Sigma.
     """
     try:
         arrays = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (F, F_dot, limits, k)))
@@ -99,30 +134,71 @@ def saturation_sum(F, F_dot, limits, k, lam: float) -> float:
     return float(_k.saturation_sum(F, F_dot, limits, k, float(lam)))
 
 
-def saturation_compensation(s, sigma: float, eps: float) -> NDArray[np.float64]:
-    """s / (|s|^2 + eps) * Sigma, the vector that the law of Eq. 30 maps through J^T."""
+def saturation_compensation(s: ArrayLike, sigma: float, eps: float) -> NDArray[np.float64]:
+    """s / (|s|^2 + eps) * Sigma, the vector that the law of Eq. 30 maps through J^T.
+
+    Parameters
+    ----------
+    s : array_like
+        Augmented velocity error [m/s, rad/s].
+    sigma : float
+        Sigma of :func:`saturation_sum`.
+    eps : float
+        Regularisation [(m/s)^2].
+
+    Returns
+    -------
+    ndarray
+        Same length as ``s``.
+    """
     return _k.saturation_compensation(
         np.asarray(s, dtype=float).reshape(-1), float(sigma), float(eps)
     )
 
 
 def saturation_aware_law(
-    eta,
-    nu,
-    eta_d,
-    eta_d_dot,
-    eta_d_ddot,
-    Delta_hat,
-    F,
-    F_dot,
+    eta: ArrayLike,
+    nu: ArrayLike,
+    eta_d: ArrayLike,
+    eta_d_dot: ArrayLike,
+    eta_d_ddot: ArrayLike,
+    Delta_hat: ArrayLike,
+    F: ArrayLike,
+    F_dot: ArrayLike,
     vehicle: Vehicle,
     gains: Gains,
     coriolis: str = "zero",
-):
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The proposed law of Eq. 30: Eq. 3 minus J^T s/(|s|^2 + eps) Sigma.
 
     With eps -> 0, s^T J^-1 of the extra term is exactly -Sigma, cancelling the
-    barrier's rate in V3_dot (Eq. 31-32). Returns (tau_c, s) like :func:`pid_law`.
+    barrier's rate in V3_dot (Eq. 31-32).
+
+    Parameters
+    ----------
+    eta : array_like, shape (6,)
+        Position and attitude [m, rad].
+    nu : array_like, shape (6,)
+        Body velocities [m/s, rad/s].
+    eta_d, eta_d_dot, eta_d_ddot : array_like, shape (6,)
+        Desired position and its first two derivatives [m, rad; per s; per s^2].
+    Delta_hat : array_like, shape (6,)
+        Disturbance estimate of Eq. 4 [N, N m].
+    F, F_dot : array_like, shape (3,)
+        Actuator outputs [F_f, F_a, M_y] and their rates [N, N, N m; per s].
+    vehicle : Vehicle
+        Supplies M, D_lin, D_quad and the actuator limits.
+    gains : Gains
+        Supplies Kp, Lambda and Kd, and the saturation terms k, lam, eps.
+    coriolis : {"zero", "m2c"}
+        Coriolis model of the law: none (the paper) or Fossen's ``m2c``.
+
+    Returns
+    -------
+    tau_c : (6,) array
+        Commanded generalised force [N, N m].
+    s : (6,) array
+        Augmented velocity error (inertial frame) [m/s, rad/s].
     """
     choice(coriolis, "coriolis", CORIOLIS_OPTIONS)
     eta = np.asarray(eta, dtype=float)

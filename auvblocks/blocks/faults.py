@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 
 import control as ct
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from .._checks import real
 from ..exceptions import ParameterError
@@ -656,7 +656,7 @@ def detector_output(t, x, u, p, w, y):
     y[3] = float(_fault_state(y[0:3]))
 
 
-def detect(health) -> int:
+def detect(health: ArrayLike) -> int:
     """The fault state delta from effectiveness: 1 aft lost, 2 surface, 3 front, else 0.
 
     An actuator counts as lost below 0.5; with several lost, the first of aft,

@@ -68,12 +68,42 @@ class SurgeLoop:
 
 
 def surge_feedforward(vehicle: Vehicle, speed: float) -> float:
-    """Surge force [N] that holds ``speed`` [m/s] against the hull's damping (Table 2)."""
+    """Surge force [N] that holds ``speed`` [m/s] against the hull's damping (Table 2).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Supplies the surge damping D_lin[0], D_quad[0].
+    speed : float
+        Surge speed [m/s].
+
+    Returns
+    -------
+    float
+        Feed-forward surge force [N].
+    """
     return float((vehicle.D_lin[0] + vehicle.D_quad[0] * abs(speed)) * speed)
 
 
 def surge_force(u: float, integral: float, loop: SurgeLoop, feedforward: float) -> float:
-    """The main thruster's surge force X_main [N] (see :class:`SurgeLoop`)."""
+    """The main thruster's surge force X_main [N] (see :class:`SurgeLoop`).
+
+    Parameters
+    ----------
+    u : float
+        Surge speed [m/s].
+    integral : float
+        Integral term I of the PI loop [N].
+    loop : SurgeLoop
+        Speed set-point, gain and limit.
+    feedforward : float
+        Feed-forward force of :func:`surge_feedforward` [N].
+
+    Returns
+    -------
+    float
+        X_main, clipped to [-X_lim, X_lim] [N].
+    """
     raw = feedforward + loop.kp * (loop.speed - u) + integral
     return float(np.clip(raw, -loop.X_lim, loop.X_lim))
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import control as ct
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from .._checks import choice
 from ..model import gnc
@@ -26,30 +26,61 @@ CORIOLIS_OPTIONS = ("zero", "m2c")
 RESTORING_OPTIONS = ("zero", "gvect")
 
 
-def coriolis_matrix(vehicle: Vehicle, nu, coriolis: str = "zero") -> NDArray[np.float64]:
-    """C(nu): zero (Table 2) or Fossen's m2c of the vehicle's M."""
+def coriolis_matrix(vehicle: Vehicle, nu: ArrayLike, coriolis: str = "zero") -> NDArray[np.float64]:
+    """C(nu): zero (Table 2) or Fossen's m2c of the vehicle's M.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Supplies the mass matrix M.
+    nu : array_like, shape (6,)
+        Body velocity [m/s, rad/s].
+    coriolis : {"zero", "m2c"}
+        C(nu) = 0 as in the paper, or computed from M by :func:`auvblocks.gnc.m2c`.
+
+    Returns
+    -------
+    (6, 6) array
+    """
     if coriolis == "zero":
         return np.zeros((6, 6))
     return gnc.m2c(vehicle.M, nu)
 
 
-def restoring_forces(vehicle: Vehicle, eta, restoring: str = "zero") -> NDArray[np.float64]:
-    """g(eta): zero (Table 2) or Fossen's gvect from W, B, r_bg, r_bb."""
+def restoring_forces(
+    vehicle: Vehicle, eta: ArrayLike, restoring: str = "zero"
+) -> NDArray[np.float64]:
+    """g(eta): zero (Table 2) or Fossen's gvect from W, B, r_bg, r_bb.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Supplies W, B, r_bg and r_bb.
+    eta : array_like, shape (6,)
+        Pose [m, rad] (roll and pitch are read).
+    restoring : {"zero", "gvect"}
+        g(eta) = 0 as in the paper, or :func:`auvblocks.gnc.gvect`.
+
+    Returns
+    -------
+    (6,) array
+        Restoring forces [N, N m].
+    """
     if restoring == "zero":
         return np.zeros(6)
     return gnc.gvect(vehicle.W, vehicle.B, eta[4], eta[3], vehicle.r_bg, vehicle.r_bb)
 
 
 def fossen_rhs(
-    eta,
-    nu,
-    tau,
-    Delta,
+    eta: ArrayLike,
+    nu: ArrayLike,
+    tau: ArrayLike,
+    Delta: ArrayLike,
     vehicle: Vehicle,
-    M_inv=None,
+    M_inv: ArrayLike | None = None,
     coriolis: str = "zero",
     restoring: str = "zero",
-):
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Right-hand side of Eqs. 1-2.
 
     M nu_dot + C(nu) nu + D(nu) nu + g(eta) = tau + J(eta)^T Delta,
@@ -63,8 +94,14 @@ def fossen_rhs(
         Generalised actuator force [N, N m], body frame.
     Delta : (6,) array
         Disturbance [N, N m], inertial frame.
+    vehicle : Vehicle
+        Mass, damping and restoring parameters.
     M_inv : (6, 6) array, optional
         Precomputed inverse of ``vehicle.M``.
+    coriolis : {"zero", "m2c"}
+        C(nu) = 0 as in the paper, or Fossen's ``m2c``.
+    restoring : {"zero", "gvect"}
+        g(eta) = 0 as in the paper, or Fossen's ``gvect``.
 
     Returns
     -------
@@ -107,6 +144,8 @@ def fossen_plant(
         C(nu) = 0 as in the paper, or computed from M by :func:`auvblocks.gnc.m2c`.
     restoring : {"zero", "gvect"}
         g(eta) = 0 as in the paper, or :func:`auvblocks.gnc.gvect`.
+    name : str
+        Block name.
 
     Returns
     -------

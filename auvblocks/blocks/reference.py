@@ -45,11 +45,22 @@ _RAMP, _MINIMUM_JERK, _HOLD = 1.0, 2.0, 3.0
 
 
 @_k.jit
-def heave_kernel(p, t):
+def heave_kernel(p: NDArray[np.float64], t: float) -> tuple[float, float, float]:
     """(z_d, z_d_dot, z_d_ddot) of a built-in trajectory at time t.
 
-    ``p = [code, a, b, c, d]``: ramp (code 1; depth, ramp time, pulses on/off, pulse
-    width), minimum jerk (code 2; depth, duration) or hold (code 3; depth).
+    Parameters
+    ----------
+    p : (5,) array
+        ``[code, a, b, c, d]``: ramp (code 1; depth [m], ramp time [s], pulses
+        on/off, pulse width [s]), minimum jerk (code 2; depth [m], duration [s]) or
+        hold (code 3; depth [m]).
+    t : float
+        Time [s].
+
+    Returns
+    -------
+    z_d, z_d_dot, z_d_ddot : float
+        Desired heave and its first two derivatives [m, m/s, m/s^2].
     """
     code = p[0]
     if code == _RAMP:
@@ -157,6 +168,17 @@ class RampReference(_KernelTrajectory):
     z_d_ddot holds impulses of area +-depth/ramp_time there. With
     ``corner="pulse"`` each impulse is a rectangle of width ``pulse_width``
     [s] and the same area, starting at the corner; ``corner="none"`` drops them.
+
+    Attributes
+    ----------
+    depth : float
+        Final depth, > 0 [m].
+    ramp_time : float
+        Duration of the ramp, > 0 [s].
+    corner : {"pulse", "none"}
+        How the acceleration impulses at the corners are represented.
+    pulse_width : float
+        Width of each rectangular pulse, in (0, ramp_time / 2] [s].
     """
 
     depth: float = 50.0
@@ -192,6 +214,13 @@ class MinimumJerkReference(_KernelTrajectory):
     """Minimum-jerk dive to ``depth`` in ``duration``: z_d = depth (10 s^3 - 15 s^4 + 6 s^5).
 
     Position, rate and acceleration are continuous; no impulses.
+
+    Attributes
+    ----------
+    depth : float
+        Final depth, > 0 [m].
+    duration : float
+        Duration of the dive, > 0 [s].
     """
 
     depth: float = 50.0
@@ -222,6 +251,11 @@ class HoldReference(_KernelTrajectory):
 
     Time-invariant, so a diagram built with it has equilibria that
     ``ct.find_operating_point`` can find and ``ct.linearize`` can use.
+
+    Attributes
+    ----------
+    depth : float
+        The depth, >= 0 [m].
     """
 
     depth: float = 50.0
