@@ -26,11 +26,12 @@ integrates.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import control as ct
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from ..blocks._kernel import Kind
 from ..blocks.actuators import actuator_block_output, actuator_block_update, removed_actuator_output
@@ -116,13 +117,39 @@ def _gather(j0, j1, ptr, src, gain, goff, wk, ubase):
 
 
 @_k.jit
-def loop_eval(t, x, ext, prog, fdata, wk, scr, dx, y):
+def loop_eval(
+    t: float,
+    x: NDArray[np.float64],
+    ext: NDArray[np.float64],
+    prog: NDArray[np.int64],
+    fdata: NDArray[np.float64],
+    wk: NDArray[np.float64],
+    scr: NDArray[np.float64],
+    dx: NDArray[np.float64],
+    y: NDArray[np.float64],
+) -> None:
     """One evaluation of a compiled loop: dx/dt into ``dx`` and, if ``y`` has entries,
     the loop's outputs into ``y``.
 
-    ``prog``/``fdata`` are a :class:`CompiledLoop`'s program; ``wk`` and ``scr`` its work
-    vectors (the slots of Python-evaluated sources already filled); ``ext`` the
-    loop's external inputs.
+    Parameters
+    ----------
+    t : float
+        Time [s].
+    x : (nstates,) array
+        State.
+    ext : (ninputs,) array
+        The loop's external inputs.
+    prog : int64 array
+        A :class:`CompiledLoop`'s ``program``.
+    fdata : array
+        Its float ``data``.
+    wk, scr : array
+        Its ``work`` and ``scratch`` vectors, the slots of Python-evaluated sources already
+        filled; overwritten.
+    dx : (nstates,) array
+        Filled with dx/dt.
+    y : (noutputs,) or (0,) array
+        Filled with the loop's outputs, unless empty.
     """
     nb, nsig, next_, nu = prog[0], prog[1], prog[2], prog[3]
     h = prog[4:_NHEAD]
@@ -178,11 +205,37 @@ def loop_eval(t, x, ext, prog, fdata, wk, scr, dx, y):
 
 
 @_k.jit
-def loop_outputs(T, X, EXT, PY, py_slots, prog, fdata, wk, scr):
+def loop_outputs(
+    T: NDArray[np.float64],
+    X: NDArray[np.float64],
+    EXT: NDArray[np.float64],
+    PY: NDArray[np.float64],
+    py_slots: NDArray[np.int64],
+    prog: NDArray[np.int64],
+    fdata: NDArray[np.float64],
+    wk: NDArray[np.float64],
+    scr: NDArray[np.float64],
+) -> NDArray[np.float64]:
     """The loop's outputs at many samples (columns of ``X``, ``EXT``), in one call.
 
-    ``PY`` holds the Python-evaluated sources' outputs at each sample, to be placed
-    in the work slots ``py_slots``.
+    Parameters
+    ----------
+    T : (n,) array
+        Times [s].
+    X : (nstates, n) array
+        States.
+    EXT : (ninputs, n) array
+        External inputs.
+    PY : (len(py_slots), n) array
+        The Python-evaluated sources' outputs at each sample.
+    py_slots : int64 array
+        The work slots that ``PY``'s rows go into.
+    prog, fdata, wk, scr : array
+        The loop's program, data, work and scratch vectors, as for :func:`loop_eval`.
+
+    Returns
+    -------
+    (noutputs, n) array
     """
     n = T.shape[0]
     nx = X.shape[0]
@@ -249,6 +302,8 @@ class CompiledLoop:
         The wiring, block kinds and offsets.
     data : (m,) float array
         The blocks' packed parameters and the connection gains.
+    work, scratch : float array
+        Work vectors of :func:`loop_eval` (signals and inputs; the blocks' scratch).
     """
 
     def __init__(self, diagram: ct.InterconnectedSystem):
@@ -381,7 +436,7 @@ class CompiledLoop:
         if self.has_python_sources:
             self.work[self.python_slots] = self.python_source_values(t)
 
-    def rhs(self, t: float, x, u) -> NDArray[np.float64]:
+    def rhs(self, t: float, x: ArrayLike, u: ArrayLike) -> NDArray[np.float64]:
         """dx/dt at time t.
 
         Parameters
@@ -413,7 +468,11 @@ class CompiledLoop:
         )
         return dx
 
-    def rhs_function(self, b: float | None = None, disturbance=None):
+    def rhs_function(
+        self,
+        b: float | None = None,
+        disturbance: Callable[[float], ArrayLike] | None = None,
+    ) -> Callable[[float, NDArray[np.float64]], NDArray[np.float64]]:
         """A fast ``f(t, x)`` for an integrator, with the external inputs from
         ``disturbance(t)`` (zero if None), reading its sources' left limit at ``b``.
 
@@ -444,7 +503,7 @@ class CompiledLoop:
 
         return f
 
-    def output(self, t: float, x, u) -> NDArray[np.float64]:
+    def output(self, t: float, x: ArrayLike, u: ArrayLike) -> NDArray[np.float64]:
         """The loop's outputs at time t.
 
         Parameters
@@ -475,7 +534,7 @@ class CompiledLoop:
         )
         return y
 
-    def outputs(self, t, X, U) -> NDArray[np.float64]:
+    def outputs(self, t: ArrayLike, X: ArrayLike, U: ArrayLike) -> NDArray[np.float64]:
         """The outputs at many samples, in one compiled loop.
 
         Parameters

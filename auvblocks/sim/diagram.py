@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 import warnings
+from collections.abc import Iterable, Sequence
 from typing import Any
 
 import control as ct
@@ -168,12 +169,39 @@ def diagram_blocks(
     return blocks
 
 
-def checked_interconnect(blocks, *, inputs, outputs, name: str = "auv", **kwargs):
+def checked_interconnect(
+    blocks: Iterable[ct.InputOutputSystem],
+    *,
+    inputs: Iterable[str],
+    outputs: Iterable[str],
+    name: str = "auv",
+    **kwargs: Any,
+) -> ct.InterconnectedSystem:
     """``ct.interconnect`` by signal name, with unused or unconnected signals as errors.
 
     python-control only warns when a subsystem input is left unconnected or a
     subsystem output is used nowhere; here that raises :class:`SignalError`
     listing the signals.
+
+    Parameters
+    ----------
+    blocks : iterable of ct.InputOutputSystem
+        The blocks, connected by signal name.
+    inputs, outputs : iterable of str
+        The external inputs and outputs of the interconnection.
+    name : str
+        System name.
+    **kwargs
+        Passed to ``ct.interconnect``.
+
+    Returns
+    -------
+    ct.InterconnectedSystem
+
+    Raises
+    ------
+    SignalError
+        A block input is left unconnected or a block output is used nowhere.
     """
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -226,12 +254,23 @@ def closed_loop(
 
 
 def cut_input_name(signal: str) -> str:
-    """Name of the input that :func:`break_loop` adds where ``signal`` is cut."""
+    """Name of the input that :func:`break_loop` adds where ``signal`` is cut.
+
+    Parameters
+    ----------
+    signal : str
+        A loop signal.
+
+    Returns
+    -------
+    str
+        ``<signal>_in``.
+    """
     return f"{signal}_in"
 
 
 def break_loop(
-    diagram: ct.InterconnectedSystem, at, *, name: str | None = None
+    diagram: ct.InterconnectedSystem, at: str | Sequence[str], *, name: str | None = None
 ) -> ct.InterconnectedSystem:
     """The same diagram with the connection at one or more named signals cut.
 
@@ -248,6 +287,8 @@ def break_loop(
         A diagram built by :func:`closed_loop` (or :func:`checked_interconnect`).
     at : str or sequence of str
         Signals to cut, from :data:`LOOP_SIGNALS`.
+    name : str, optional
+        System name; default ``<diagram name>_cut``.
 
     Returns
     -------

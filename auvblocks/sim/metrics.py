@@ -4,10 +4,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..exceptions import ParameterError
+
+if TYPE_CHECKING:
+    import control as ct
 
 __all__ = [
     "DEPTH_BAND_M",
@@ -30,18 +35,44 @@ DEPTH_BAND_M = 0.3
 PITCH_BAND_DEG = 0.5
 
 
-def signal(response, name: str) -> np.ndarray:
-    """One named output of a TimeResponseData as a 1-D array."""
+def signal(response: ct.TimeResponseData, name: str) -> np.ndarray:
+    """One named output of a TimeResponseData as a 1-D array.
+
+    Parameters
+    ----------
+    response : ct.TimeResponseData
+        A response with named outputs.
+    name : str
+        The output's name.
+
+    Returns
+    -------
+    (n,) array
+        The output at each sample.
+    """
     labels = list(response.output_labels)
     if name not in labels:
         raise ParameterError(f"response has no output {name!r}; it has {labels}")
     return np.asarray(response.outputs)[labels.index(name)]
 
 
-def settling_time(t, e, band: float) -> float | None:
+def settling_time(t: ArrayLike, e: ArrayLike, band: float) -> float | None:
     """The last instant |e| is outside ``band``, linearly interpolated.
 
-    Returns 0.0 if |e| never leaves the band and None if it is outside at the end.
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Times [s], n >= 2.
+    e : array_like, shape (n,)
+        The error at those times.
+    band : float
+        Half-width of the settling band, > 0, in the unit of ``e``.
+
+    Returns
+    -------
+    float or None
+        The settling time [s]: 0.0 if |e| never leaves the band, None if it is
+        outside at the end.
     """
     t = np.asarray(t, dtype=float)
     a = np.abs(np.asarray(e, dtype=float))
@@ -61,8 +92,23 @@ def settling_time(t, e, band: float) -> float | None:
     return float(t[k] + frac * (t[k + 1] - t[k]))
 
 
-def rms(t, e, t0: float | None = None, t1: float | None = None) -> float:
-    """Time-weighted RMS of e over [t0, t1] (trapezoidal)."""
+def rms(t: ArrayLike, e: ArrayLike, t0: float | None = None, t1: float | None = None) -> float:
+    """Time-weighted RMS of e over [t0, t1] (trapezoidal).
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Times [s].
+    e : array_like, shape (n,)
+        The error at those times.
+    t0, t1 : float, optional
+        The window [s]; default the whole of ``t``.
+
+    Returns
+    -------
+    float
+        In the unit of ``e``.
+    """
     t = np.asarray(t, dtype=float)
     e = np.asarray(e, dtype=float)
     t0 = t[0] if t0 is None else t0
@@ -74,8 +120,27 @@ def rms(t, e, t0: float | None = None, t1: float | None = None) -> float:
     return float(math.sqrt(np.trapezoid(e[m] ** 2, t[m]) / span))
 
 
-def peak_abs(t, e, t0: float, t1: float, *, closed: bool = True) -> float | None:
-    """max |e| over [t0, t1] (or [t0, t1) with closed=False); None for an empty window."""
+def peak_abs(
+    t: ArrayLike, e: ArrayLike, t0: float, t1: float, *, closed: bool = True
+) -> float | None:
+    """max |e| over [t0, t1] (or [t0, t1) with closed=False).
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Times [s].
+    e : array_like, shape (n,)
+        The error at those times.
+    t0, t1 : float
+        The window [s].
+    closed : bool
+        Whether the window includes t1.
+
+    Returns
+    -------
+    float or None
+        In the unit of ``e``; None for an empty window.
+    """
     t = np.asarray(t, dtype=float)
     m = (t >= t0) & ((t <= t1) if closed else (t < t1))
     if not m.any():
@@ -85,7 +150,23 @@ def peak_abs(t, e, t0: float, t1: float, *, closed: bool = True) -> float | None
 
 @dataclass(frozen=True)
 class PaperMetrics:
-    """Tables 3-4 of the paper for one response (None where a value does not exist)."""
+    """Tables 3-4 of the paper for one response (None where a value does not exist).
+
+    Attributes
+    ----------
+    depth_settling_s : float or None
+        Depth settling time (0.3 m band) [s]; None if never settled.
+    depth_rms_m : float
+        RMS depth error [m].
+    pitch_pre_fault_peak_deg : float
+        Peak |pitch error| before the fault (the whole run without one) [deg].
+    pitch_post_fault_peak_deg : float or None
+        Peak |pitch error| from the fault on [deg]; None without a fault.
+    pitch_settling_s : float or None
+        Pitch settling time (0.5 deg band) [s]; None if never settled.
+    pitch_rms_deg : float
+        RMS pitch error [deg].
+    """
 
     depth_settling_s: float | None
     depth_rms_m: float
@@ -94,7 +175,13 @@ class PaperMetrics:
     pitch_settling_s: float | None
     pitch_rms_deg: float
 
-    def as_dict(self) -> dict:
+    def as_dict(self) -> dict[str, Any]:
+        """The metrics as a dict, keyed by field name.
+
+        Returns
+        -------
+        dict
+        """
         return asdict(self)
 
     def __str__(self) -> str:
@@ -134,7 +221,9 @@ def _first_fault_time(response) -> float | None:
     return float(t[np.argmax(low)]) if low.any() else None
 
 
-def paper_metrics(response, fault_time: float | None | str = AUTO) -> PaperMetrics:
+def paper_metrics(
+    response: ct.TimeResponseData, fault_time: float | None | str = AUTO
+) -> PaperMetrics:
     """The metrics of Section 5.2 from a response of :func:`auvblocks.simulate`.
 
     Depth error e_z = z - z_d [m]; pitch error e_theta = theta - theta_d [deg].
@@ -236,7 +325,9 @@ def _trapezoid(t, v) -> float:
     return float(np.sum(0.5 * (v[1:] + v[:-1]) * np.diff(t)))
 
 
-def saturation_metrics(response, limits=None, gamma: float | None = None) -> SaturationMetrics:
+def saturation_metrics(
+    response: ct.TimeResponseData, limits: ArrayLike | None = None, gamma: float | None = None
+) -> SaturationMetrics:
     """Saturation and windup of a run: time at the limit, excess, peaks, energy.
 
     Parameters
@@ -312,7 +403,7 @@ class DetectionMetrics:
         return asdict(self)
 
 
-def detection_metrics(response) -> DetectionMetrics:
+def detection_metrics(response: ct.TimeResponseData) -> DetectionMetrics:
     """Detection time, reconfiguration window and the errors inside it.
 
     Parameters

@@ -18,12 +18,14 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import control as ct
 import numpy as np
 import scipy.integrate
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from .._checks import choice, real
 from ..blocks.controllers import CONTROLLERS
@@ -135,6 +137,15 @@ def default_solver(controller: str) -> SolverOptions:
       weight near 1): Radau and BDF fail there below rtol 1e-4 and RK45 below
       1e-6, and at rtol 1e-6 LSODA's pitch metrics are still off by up to 6 deg.
       At 1e-8 they agree with a 1e-9 run to about 1e-3 deg.
+
+    Parameters
+    ----------
+    controller : {"baseline", "proposed"}
+        The control law.
+
+    Returns
+    -------
+    SolverOptions
     """
     choice(controller, "controller", CONTROLLERS)
     if controller == "proposed":
@@ -146,10 +157,9 @@ def default_solver(controller: str) -> SolverOptions:
 class Scenario(LoopOptions):
     """One simulation: a loop description (:class:`LoopOptions`) plus horizon and solver.
 
-    Every field of :class:`LoopOptions` (controller, allocation, actuator_model,
-    fault, fault_time, reference, vehicle, gains, coriolis, restoring, speed,
-    surge_loop, surface_authority, remove_failed) is a field of a scenario, with
-    the same defaults; a scenario adds:
+    Every field of :class:`LoopOptions` is a field of a scenario, with the same
+    meaning and defaults (listed last below); a scenario adds ``duration``,
+    ``solver``, ``dt``, ``name`` and ``path``.
 
     Attributes
     ----------
@@ -166,6 +176,20 @@ class Scenario(LoopOptions):
     path : {"compiled", "diagram"}
         Integrate the compiled loop (default) or the block diagram; the two are
         the same loop (same states, outputs and trajectories).
+    controller, actuator_model, coriolis, restoring, surface_authority : str
+        As in :class:`LoopOptions`.
+    allocation, fault : str or None
+        As in :class:`LoopOptions`.
+    fault_time, speed : float
+        As in :class:`LoopOptions` [s, m/s].
+    faults : tuple of Fault
+        As in :class:`LoopOptions`.
+    detector, reference : Detector or None, Trajectory or None
+        As in :class:`LoopOptions`.
+    vehicle, model_vehicle, gains, surge_loop : Vehicle, Vehicle, Gains, SurgeLoop or None
+        As in :class:`LoopOptions`.
+    remove_failed : bool
+        As in :class:`LoopOptions`.
 
     Notes
     -----
@@ -247,8 +271,24 @@ class Scenario(LoopOptions):
         return x0
 
 
-def paper_scenarios(actuator_model: str = "filter_then_saturate", **kwargs) -> dict[str, Scenario]:
-    """The five scenarios of Section 5, keyed as in ``metrics.json``."""
+def paper_scenarios(
+    actuator_model: str = "filter_then_saturate", **kwargs: Any
+) -> dict[str, Scenario]:
+    """The five scenarios of Section 5, keyed as in ``metrics.json``.
+
+    Parameters
+    ----------
+    actuator_model : {"filter_then_saturate", "saturate_then_filter"}
+        Which reading of Eqs. 36-39 the actuators use.
+    **kwargs
+        Further :class:`Scenario` fields, the same for all five.
+
+    Returns
+    -------
+    dict of str to Scenario
+        ``baseline_none``, ``baseline_aft``, ``baseline_surface``, ``proposed_aft``,
+        ``proposed_surface``.
+    """
     specs = {
         "baseline_none": ("baseline", None, 0.0),
         "baseline_aft": ("baseline", "aft", 50.0),
@@ -265,7 +305,18 @@ def paper_scenarios(actuator_model: str = "filter_then_saturate", **kwargs) -> d
 
 
 def event_times(scenario: Scenario) -> np.ndarray:
-    """Segment boundaries: 0, the reference's corners, the fault onset, the horizon."""
+    """Segment boundaries: 0, the reference's corners, the fault onset, the horizon.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The run.
+
+    Returns
+    -------
+    (k,) array
+        Sorted event times within [0, duration] [s].
+    """
     T = scenario.duration
     ev = {0.0, T, *scenario.trajectory.events, *scenario.schedule.events}
     return np.array(sorted(t for t in ev if 0.0 <= t <= T))
@@ -494,7 +545,7 @@ def simulate(
     scenario: Scenario,
     *,
     system: ct.NonlinearIOSystem | None = None,
-    disturbance=None,
+    disturbance: Callable[[float], ArrayLike] | None = None,
 ) -> ScenarioResponse:
     """Simulate a scenario, exactly at its event times.
 
