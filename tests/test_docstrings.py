@@ -48,8 +48,22 @@ import auvblocks
 #: subpackage such as ``model`` or a top-level module such as ``exceptions``). The package
 #: root (``auvblocks/__init__.py``) is always walked. ``_checks`` is private, but it is the
 #: argument-checking vocabulary every layer shares, so it is held to the same standard.
+#: ``faults`` and ``allocation`` are facades: they define nothing and re-export names
+#: checked where they are defined (see :func:`_checked_facade`).
 #: Goal: all layers (``ALL_LAYERS``); extend this tuple as each layer passes.
-LAYERS_CHECKED: tuple[str, ...] = ("model", "exceptions", "_checks")
+#: Not yet: ``campaign`` (being rewritten; add it when the rewrite lands).
+LAYERS_CHECKED: tuple[str, ...] = (
+    "model",
+    "exceptions",
+    "_checks",
+    "blocks",
+    "sim",
+    "report",
+    "linear",
+    "cli",
+    "faults",
+    "allocation",
+)
 
 ALL_LAYERS = tuple(sorted(info.name for info in pkgutil.iter_modules(auvblocks.__path__)))
 
@@ -280,6 +294,20 @@ def test_the_checked_layers_exist():
     assert set(LAYERS_CHECKED) <= set(ALL_LAYERS), sorted(set(LAYERS_CHECKED) - set(ALL_LAYERS))
 
 
+def _checked_facade(layer: str) -> bool:
+    """Whether ``layer`` is a facade: a module whose ``__all__`` has functions or classes,
+    all of them defined elsewhere and checked there."""
+    module = importlib.import_module(f"auvblocks.{layer}")
+    checked = {id(obj) for _, _, obj, _ in OBJECTS}
+    exported = [
+        _function(obj) or obj
+        for obj in (getattr(module, name) for name in getattr(module, "__all__", ()))
+        if _function(obj) is not None or inspect.isclass(obj)
+    ]
+    return bool(exported) and all(id(obj) in checked for obj in exported)
+
+
 def test_something_is_checked_in_every_checked_layer():
     layers = {qualname.split(".")[1] for qualname in IDS if qualname.count(".") >= 2}
+    layers |= {layer for layer in set(_layers()) - layers if _checked_facade(layer)}
     assert set(_layers()) <= layers, sorted(set(_layers()) - layers)

@@ -15,6 +15,8 @@ import textwrap
 from .. import __version__
 from ..exceptions import AuvblocksError
 
+__all__ = ["COMMANDS", "DESCRIPTION", "EXAMPLES", "build_parser", "main"]
+
 #: sub-command -> (module, help). The module provides add_arguments(parser) and run(args).
 COMMANDS = {
     "reproduce": (

@@ -46,6 +46,7 @@ import types
 import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numba
 import numpy as np
@@ -342,7 +343,13 @@ def _face_candidate(code, T, tau, lo, hi, scale):
 
 
 @numba.njit(cache=True)
-def bounded_allocate_kernel(T_eff, tau, lo, hi, out):
+def bounded_allocate_kernel(
+    T_eff: NDArray[np.float64],
+    tau: NDArray[np.float64],
+    lo: NDArray[np.float64],
+    hi: NDArray[np.float64],
+    out: NDArray[np.float64],
+) -> float:
     """Exact bounded least squares for 2 outputs and 3 actuators, compiled.
 
     Solves
@@ -644,7 +651,7 @@ def qp_allocate(
     solver: str = QP_SOLVER,
     rho: float = 1e-6,
     prox: int = 3,
-    **options,
+    **options: Any,
 ) -> NDArray[np.float64]:
     """The bounded problem of :func:`bounded_allocate_kernel` by quadratic programmes.
 
