@@ -38,6 +38,10 @@ FACTORIES = [
     (allocation.fault_tolerant_allocation, lambda: allocation.fault_tolerant_allocation(V)),
     (allocation.nominal_allocation, lambda: allocation.nominal_allocation(V)),
     (allocation.pseudo_inverse_allocation, lambda: allocation.pseudo_inverse_allocation(V)),
+    *[
+        (allocation.allocation_block, lambda m=m: allocation.allocation_block(V, m))
+        for m in allocation.LOOP_METHODS
+    ],
     (controllers.model_based_pid, lambda: controllers.model_based_pid(V, G)),
     (controllers.saturation_aware_pid, lambda: controllers.saturation_aware_pid(V, G)),
     (reference.reference_block, lambda: reference.reference_block(reference.ramp_reference())),
@@ -160,7 +164,7 @@ PURE = {
     },
     "plant": {"coriolis_matrix", "restoring_forces", "fossen_rhs", "plant_parameters"},
     "reference": {"ramp_reference", "smooth_reference"},
-    "faults": {"detect"},
+    "faults": {"detect", "parse_fault", "fault_spec"},
     "diagram": {
         "diagram_blocks",
         "checked_interconnect",

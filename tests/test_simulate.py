@@ -251,3 +251,18 @@ def test_closed_loop_outputs_stay_within_limits(controller, model):
     assert np.max(np.abs(y["M_y"])) <= 30.0 + margin
     # control: the commands really are far beyond the limits
     assert np.max(np.abs(y["u_f"])) > 1e3 and np.max(np.abs(y["u_a"])) > 1e3
+
+
+def test_after_events_gives_strictly_increasing_time():
+    """Issue 11: the two samples at an event; the "after" view keeps the second."""
+    sc = Scenario(controller="baseline", fault="aft", fault_time=10.0, duration=20.0)
+    both = simulate(sc)
+    after = simulate(sc, event_samples="after")
+    assert np.any(np.diff(both.time) == 0)  # events hold two samples
+    assert np.all(np.diff(after.time) > 0)
+    k = np.flatnonzero(both.time == 10.0)
+    j = np.flatnonzero(after.time == 10.0)
+    assert k.size == 2 and j.size == 1
+    np.testing.assert_array_equal(after.outputs[:, j[0]], both.outputs[:, k[1]])
+    assert np.all(np.isfinite(np.gradient(after.outputs[0], after.time)))
+    assert after.saturation.time_saturated_s["front"] == both.saturation.time_saturated_s["front"]

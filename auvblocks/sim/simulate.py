@@ -33,6 +33,12 @@ from ..exceptions import AuvblocksError, ParameterError, SimulationError, Singul
 from ..model.gnc import PITCH_SINGULARITY_TOL
 from .compiled import CompiledLoop, compile_loop
 from .diagram import closed_loop
+from .metrics import (
+    DetectionMetrics,
+    SaturationMetrics,
+    detection_metrics,
+    saturation_metrics,
+)
 from .options import LoopOptions
 
 __all__ = [
@@ -367,6 +373,45 @@ class ScenarioResponse(ct.TimeResponseData):
     wall_time: float
     segments: NDArray[np.float64]
 
+    def after_events(self) -> ScenarioResponse:
+        """The same response with one sample per time: the one after each event.
+
+        At an event the response holds the value just before and just after it;
+        this view drops the first of each pair, so time is strictly increasing
+        (``np.gradient``, ``to_pandas()`` indexing, resampling).
+
+        Returns
+        -------
+        ScenarioResponse
+        """
+        t = np.asarray(self.time)
+        keep = np.r_[np.diff(t) > 0, True]
+        resp = ScenarioResponse(
+            t[keep],
+            np.asarray(self.outputs)[:, keep],
+            np.asarray(self.states)[:, keep],
+            np.asarray(self.inputs)[:, keep],
+            output_labels=self.output_labels,
+            state_labels=self.state_labels,
+            input_labels=self.input_labels,
+            title=self.title,
+            sysname=self.sysname,
+            plot_inputs=False,
+        )
+        resp.scenario, resp.nfev, resp.wall_time = self.scenario, self.nfev, self.wall_time
+        resp.segments = self.segments
+        return resp
+
+    @property
+    def saturation(self) -> SaturationMetrics:
+        """Saturation and windup of the run (:func:`auvblocks.sim.metrics.saturation_metrics`)."""
+        return saturation_metrics(self)
+
+    @property
+    def detection(self) -> DetectionMetrics:
+        """Detection time and reconfiguration window (:func:`~.metrics.detection_metrics`)."""
+        return detection_metrics(self)
+
 
 class _WorkLimitError(Exception):
     """Raised inside the right-hand side when a run exceeds its work budget."""
@@ -546,6 +591,7 @@ def simulate(
     *,
     system: ct.NonlinearIOSystem | None = None,
     disturbance: Callable[[float], ArrayLike] | None = None,
+    event_samples: str = "both",
 ) -> ScenarioResponse:
     """Simulate a scenario, exactly at its event times.
 
@@ -560,12 +606,17 @@ def simulate(
         compiled evaluator directly.
     disturbance : callable, optional
         ``disturbance(t) -> (6,)`` inertial disturbance Delta [N, N m]; default 0.
+    event_samples : {"both", "after"}
+        ``"both"`` (default): at each event time the response holds two samples,
+        the values just before and just after. ``"after"``: only the one after,
+        so time is strictly increasing (:meth:`ScenarioResponse.after_events`).
 
     Returns
     -------
     ScenarioResponse
         Time [s], outputs and states by name (angles in rad), and how the run went.
     """
+    choice(event_samples, "event_samples", ("both", "after"))
     if not isinstance(scenario, Scenario):
         raise ParameterError(f"scenario must be a Scenario, got {type(scenario).__name__}")
     sys = scenario.system() if system is None else _check_system(scenario, system)
@@ -612,4 +663,4 @@ def simulate(
     resp.nfev = nfev
     resp.wall_time = wall
     resp.segments = events
-    return resp
+    return resp.after_events() if event_samples == "after" else resp
