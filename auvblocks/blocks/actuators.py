@@ -10,6 +10,38 @@ Two readings of the paper are offered, chosen by ``model``:
 
 A failed actuator (``health`` input 0) produces F = F_dot = 0 and its filter is
 frozen.
+
+Actuator-limit modes
+--------------------
+With ``"filter_then_saturate"`` the output (F, F_dot) jumps in its rate where the
+filter state xi reaches the limit (F_dot goes from xi_dot to 0), and the
+saturation-aware law feeds F_dot back, so the closed loop's right-hand side is
+discontinuous there. An integrator that locates those switches
+(:func:`auvblocks.sim.integrate.integrate_loop`) runs the block in *modes*: the
+block's scratch vector holds ``w[0]`` = the mode (0 inside, +1 at +limit, -1 at
+-limit) and ``w[1]`` = the modes-on flag. With the flag on, the output follows the
+mode, not the pointwise test:
+
+========  ==============================  =====================================
+mode      (F, F_dot)                      the switch that leaves it
+========  ==============================  =====================================
+0         (clip(xi, +-1.5 limit), xi_dot)  xi reaches +limit or -limit
++1 / -1   (+-limit, 0)                    xi comes back inside the limit
+========  ==============================  =====================================
+
+so the right-hand side is smooth between switches (the mode-0 formula is extended
+past the limit for the integrator's trial iterates; the clip at 1.5 limit, which the
+accepted trajectory never reaches, keeps exp(lam F^2) of the saturation-aware law
+finite). The filter always integrates the raw command, so xi and xi_dot are
+continuous and the switches are transversal: no sliding, no chattering. On the
+accepted trajectory the mode output equals the pointwise one. The flag is 0 in every
+scratch vector the blocks and :class:`~auvblocks.sim.compiled.CompiledLoop` allocate,
+so the diagram and the scipy paths run the pointwise formula, unchanged.
+
+``"saturate_then_filter"`` needs no modes: its clip acts on the command, inside the
+filter's right-hand side, so xi, xi_dot and the outputs are continuous and only
+xi_ddot has a kink; the step-size control absorbs a kink (a lower local order for
+one step), not a jump.
 """
 
 from __future__ import annotations
@@ -107,7 +139,12 @@ def actuator(
     limit = vehicle.F_lim if thruster_kind else vehicle.M_lim
     params = [limit, a1, a2, float(model == "filter_then_saturate")]
     kernel = BlockKernel(
-        Kind.ACTUATOR, params, actuator_block_output, actuator_block_update, feedthrough=(1,)
+        Kind.ACTUATOR,
+        params,
+        actuator_block_output,
+        actuator_block_update,
+        nwork=2,
+        feedthrough=(1,),
     )
     return kernel_system(
         kernel,
@@ -120,8 +157,12 @@ def actuator(
 
 @_k.jit
 def actuator_block_output(t, x, u, p, w, y):
-    """(F, F_dot) from the filter state; p = [limit, a1, a2, filter_first]."""
-    y[0], y[1] = _k.actuator_output(x[0], x[1], u[1], p[0], p[3] > 0.5)
+    """(F, F_dot) from the filter state; p = [limit, a1, a2, filter_first],
+    w = [mode, modes_on] (see the module docstring)."""
+    if w[1] > 0.5 and p[3] > 0.5 and u[1] >= 0.5:
+        y[0], y[1] = _k.actuator_mode_output(x[0], x[1], w[0], p[0])
+    else:
+        y[0], y[1] = _k.actuator_output(x[0], x[1], u[1], p[0], p[3] > 0.5)
 
 
 @_k.jit

@@ -56,6 +56,7 @@ __all__ = [
     "saturation_aware_law",
     "actuator_rhs",
     "actuator_output",
+    "actuator_mode_output",
     "actuator_forces",
     "allocate",
 ]
@@ -359,6 +360,18 @@ def actuator_output(xi, xi_dot, healthy, limit, filter_first):
     if not filter_first or abs(xi) < limit:
         return xi, xi_dot
     return np.copysign(limit, xi), 0.0
+
+
+@jit
+def actuator_mode_output(xi, xi_dot, mode, limit):
+    """(F, F_dot) of a healthy "filter_then_saturate" actuator in a limit mode.
+
+    ``mode`` 0 (inside): (xi, xi_dot), xi clipped at +-1.5 limit (only trial iterates of
+    an integrator get there); +1 / -1 (at a limit): (+-limit, 0).
+    """
+    if mode == 0.0:
+        return min(max(xi, -1.5 * limit), 1.5 * limit), xi_dot
+    return np.copysign(limit, mode), 0.0
 
 
 @jit

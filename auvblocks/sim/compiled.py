@@ -45,7 +45,16 @@ from ..model.gnc import PITCH_SINGULARITY_TOL
 from .diagram import closed_loop
 from .options import LoopOptions
 
-__all__ = ["CompiledLoop", "compile_loop", "compiled_closed_loop", "loop_eval", "loop_outputs"]
+__all__ = [
+    "CompiledLoop",
+    "compile_loop",
+    "compiled_closed_loop",
+    "loop_eval",
+    "loop_outputs",
+    "mode_events",
+    "mode_flip",
+    "set_modes_from_state",
+]
 
 
 # --------------------------------------------------------------------------- evaluator
@@ -197,6 +206,73 @@ def loop_outputs(T, X, EXT, PY, py_slots, prog, fdata, wk, scr):
     return Y
 
 
+# --------------------------------------------------------------------------- modes
+# The actuator-limit modes (auvblocks.blocks.actuators): a mode table has one row
+# [x_off, w_off, p_off] per "filter_then_saturate" actuator block (kind ACTUATOR), read
+# from the program; the block's state xi is x[x_off], its mode scr[w_off], its modes-on
+# flag scr[w_off + 1], its limit fdata[p_off]. Two event functions per row, both rising
+# through 0 at a switch (the rising-only convention of auvblocks.sim.integrate):
+#   mode 0 : g[2i] = xi - lim (reaches +lim),  g[2i+1] = -lim - xi (reaches -lim)
+#   mode +1: g[2i] = lim - xi (back inside),   g[2i+1] = -1 (off)
+#   mode -1: g[2i] = -1 (off),                 g[2i+1] = xi + lim (back inside)
+# An integrator stops just past a crossing, so the new mode's function is <= 0 there.
+
+
+@_k.jit
+def mode_events(x, scr, fdata, acts, g):
+    """The mode-switch functions of the actuators in ``acts`` into ``g`` (2 per row)."""
+    for i in range(acts.shape[0]):
+        xi = x[acts[i, 0]]
+        m = scr[acts[i, 1]]
+        lim = fdata[acts[i, 2]]
+        if m == 0.0:
+            g[2 * i] = xi - lim
+            g[2 * i + 1] = -lim - xi
+        elif m > 0.0:
+            g[2 * i] = lim - xi
+            g[2 * i + 1] = -1.0
+        else:
+            g[2 * i] = -1.0
+            g[2 * i + 1] = xi + lim
+
+
+@_k.jit
+def mode_flip(k, scr, acts):
+    """Event ``k`` of :func:`mode_events` happened: switch that actuator's mode."""
+    wo = acts[k // 2, 1]
+    if scr[wo] == 0.0:
+        scr[wo] = 1.0 if k % 2 == 0 else -1.0
+    else:
+        scr[wo] = 0.0
+
+
+@_k.jit
+def set_modes_from_state(x, scr, fdata, acts):
+    """Switch the modes on, each set from its filter state (inside, or at which limit)."""
+    for i in range(acts.shape[0]):
+        xi = x[acts[i, 0]]
+        lim = fdata[acts[i, 2]]
+        wo = acts[i, 1]
+        scr[wo] = 0.0 if abs(xi) < lim else math.copysign(1.0, xi)
+        scr[wo + 1] = 1.0
+
+
+def _mode_table(prog: NDArray[np.int64], fdata: NDArray[np.float64]) -> NDArray[np.int64]:
+    """Rows [x_off, w_off, p_off] of the "filter_then_saturate" actuator blocks."""
+    nb = int(prog[0])
+    h = prog[4:_NHEAD]
+    kind = prog[h[1] : h[1] + nb]
+    xo = prog[h[2] : h[2] + nb + 1]
+    po = prog[h[5] : h[5] + nb + 1]
+    wo = prog[h[6] : h[6] + nb + 1]
+    rows = [
+        (xo[b], wo[b], po[b])
+        for b in range(nb)
+        if kind[b] == _ACTUATOR and wo[b + 1] - wo[b] >= 2 and fdata[po[b] + 3] > 0.5
+    ]
+    return np.array(rows, dtype=np.int64).reshape(-1, 3)
+
+
 # --------------------------------------------------------------------------- program
 def _topological_order(blocks, feeds) -> list[int]:
     """Blocks ordered so that each block comes after the blocks that feed its outputs."""
@@ -242,6 +318,10 @@ class CompiledLoop:
         The wiring, block kinds and offsets.
     data : (m,) float array
         The blocks' packed parameters and the connection gains.
+    mode_table : (k, 3) int64 array
+        One row [state offset, scratch offset, parameter offset] per
+        "filter_then_saturate" actuator block: what :func:`mode_events`,
+        :func:`mode_flip` and :func:`set_modes_from_state` read.
     """
 
     def __init__(self, diagram: ct.InterconnectedSystem):
@@ -340,6 +420,8 @@ class CompiledLoop:
         self.scratch = np.zeros(int(w_off[-1]))
         self._no_y = np.empty(0)
         self.has_python_sources = bool(python_sources)
+        self.mode_table = _mode_table(self.program, self.data)
+        self.mode_table.setflags(write=False)
         labels = list(self.state_labels)
         self.theta_index = labels.index("plant_theta") if "plant_theta" in labels else None
 

@@ -16,6 +16,7 @@ is 15-40 times faster end to end (``analysis/bench/run.py``).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -31,6 +32,7 @@ from ..exceptions import AuvblocksError, ParameterError, SimulationError, Singul
 from ..model.gnc import PITCH_SINGULARITY_TOL
 from .compiled import CompiledLoop, compile_loop
 from .diagram import closed_loop
+from .integrate import integrate_loop
 from .options import LoopOptions
 
 __all__ = [
@@ -44,9 +46,14 @@ __all__ = [
     "event_times",
     "segment_grid",
     "default_solver",
+    "SCIPY_SOLVERS",
+    "SCIPY_FALLBACK",
 ]
 
-SOLVERS = ("Radau", "BDF", "LSODA", "RK45", "DOP853", "RK23")
+#: ``"radau5"``: the compiled Radau IIA(5) with actuator-limit modes
+#: (:mod:`auvblocks.sim.integrate`); the others are ``scipy.integrate.solve_ivp``'s.
+SOLVERS = ("radau5", "Radau", "BDF", "LSODA", "RK45", "DOP853", "RK23")
+SCIPY_SOLVERS = SOLVERS[1:]
 
 #: How a scenario's closed loop is built: compiled from the diagram, or the diagram itself.
 PATHS = ("compiled", "diagram")
@@ -54,12 +61,27 @@ PATHS = ("compiled", "diagram")
 
 @dataclass(frozen=True)
 class SolverOptions:
-    """Integrator settings for ``scipy.integrate.solve_ivp``.
+    """Integrator settings.
 
-    The field defaults are the baseline's settings; a :class:`Scenario` built
-    without ``solver`` takes :func:`default_solver` of its controller, chosen by
-    the accuracy/cost study in ``analysis/solver_study.py`` (results in
-    ``analysis/solver_study.md``).
+    ``method="radau5"`` integrates the compiled loop in compiled code
+    (:func:`auvblocks.sim.integrate.integrate_loop`: Radau IIA(5), the actuator-limit
+    switches located as events); any other method is ``scipy.integrate.solve_ivp``'s
+    (the reference path). A :class:`Scenario` built without ``solver`` takes
+    :func:`default_solver` of its controller, chosen by the accuracy/cost study in
+    ``analysis/solver_study.py`` (results in ``analysis/solver_study.md``).
+
+    radau5 needs a compiled loop without Python-evaluated sources and no
+    disturbance; :func:`simulate` runs any other case (the diagram path, a user's
+    ``Trajectory`` subclass, a disturbance) with :data:`SCIPY_FALLBACK` instead.
+
+    Attributes
+    ----------
+    method : str
+        One of :data:`SOLVERS`.
+    rtol, atol : float
+        Relative and absolute tolerances.
+    max_step : float
+        Largest step [s].
     """
 
     method: str = "LSODA"
@@ -74,6 +96,15 @@ class SolverOptions:
         real(self.max_step, "solver.max_step", lo=0.0, lo_open=True) if np.isfinite(
             self.max_step
         ) else None
+
+
+#: What a radau5 run falls back to where the compiled integrator cannot run (the
+#: diagram path, Python-evaluated sources, a disturbance), per controller: the
+#: previous defaults (scipy LSODA, rtol 1e-6 baseline / 1e-8 proposed).
+SCIPY_FALLBACK = {
+    "baseline": SolverOptions(method="LSODA", rtol=1e-6, atol=1e-8),
+    "proposed": SolverOptions(method="LSODA", rtol=1e-8, atol=1e-10),
+}
 
 
 def default_solver(controller: str) -> SolverOptions:
@@ -289,6 +320,37 @@ def _segment_rhs(sys, compiled, b, disturbance, theta_index):
     return f
 
 
+def _integrate_radau5(scenario, sys, compiled, events):
+    """The compiled Radau IIA(5) run; returns (t, X, segment sizes, nfev)."""
+    opts = scenario.solver
+    grids = [segment_grid(a, b, scenario.dt) for a, b in zip(events[:-1], events[1:], strict=True)]
+    run = integrate_loop(
+        compiled,
+        scenario.initial_state(sys),
+        events,
+        grids,
+        rtol=opts.rtol,
+        atol=opts.atol,
+        max_step=opts.max_step,
+    )
+    if run.status != 0:
+        a, b = events[run.segment], events[run.segment + 1]
+        why = run.message
+        i = compiled.theta_index
+        last = run.X[:, np.isfinite(run.X[0])]
+        if i is not None and last.size and abs(math.cos(last[i, -1])) < 1e-3:
+            why += (
+                f"; block 'plant': the zyx Euler kinematics are near singular "
+                f"(theta = {math.degrees(last[i, -1]):.6g} deg)"
+            )
+        raise SimulationError(
+            f"scenario {scenario.name!r}: radau5 failed in segment [{a}, {b}] s "
+            f"near t = {run.t_end:.9g} s: {why}"
+        )
+    t = np.concatenate(grids)
+    return t, run.X, [len(g) for g in grids], run.counters["nfev"]
+
+
 def _integrate(scenario, sys, compiled, disturbance, events):
     """Integrate segment by segment; returns (t, X, segment sizes, nfev)."""
     opts = scenario.solver
@@ -356,6 +418,7 @@ def simulate(
     if not isinstance(scenario, Scenario):
         raise ParameterError(f"scenario must be a Scenario, got {type(scenario).__name__}")
     sys = scenario.system() if system is None else system
+    own_disturbance = disturbance is not None
     if disturbance is None:
         zero = np.zeros(sys.ninputs)
 
@@ -366,7 +429,14 @@ def simulate(
     compiled = compiled if isinstance(compiled, CompiledLoop) else None
     events = event_times(scenario)
     start = time.perf_counter()
-    t, X, sizes, nfev = _integrate(scenario, sys, compiled, disturbance, events)
+    if scenario.solver.method == "radau5":
+        if compiled is not None and not compiled.has_python_sources and not own_disturbance:
+            t, X, sizes, nfev = _integrate_radau5(scenario, sys, compiled, events)
+        else:  # the compiled integrator cannot run this system: the scipy fallback
+            fallback = dataclasses.replace(scenario, solver=SCIPY_FALLBACK[scenario.controller])
+            t, X, sizes, nfev = _integrate(fallback, sys, compiled, disturbance, events)
+    else:
+        t, X, sizes, nfev = _integrate(scenario, sys, compiled, disturbance, events)
     U = np.stack([np.asarray(disturbance(tk), dtype=float) for tk in t], axis=1)
     # At an event the response holds two samples: the one that ends a segment must see
     # that segment's signals (the left limit) and the one that starts the next its
