@@ -48,7 +48,7 @@ def variants(quick: bool):
     """(label, Scenario changes) of the sensitivity table."""
     g = paper_gains()
     default = default_solver("proposed")
-    rows = [("default (LSODA rtol 1e-8)", {})]
+    rows = [(f"default ({default.method} rtol {default.rtol:g})", {})]
     rows += [
         (f"eps = {e:g}", {"gains": g.replace(eps=e)})
         for e in ((1e-2,) if quick else (1e-9, 1e-4, 1e-2))

@@ -32,7 +32,8 @@ def _run(args, tmp_path):
 def test_proposed_pitch_quick(tmp_path):
     out = _run(["analysis/proposed_pitch.py", "--quick", "--out", str(tmp_path)], tmp_path)
     table = json.loads((tmp_path / "sensitivity.json").read_text())
-    assert "default (LSODA rtol 1e-8)" in table and "aft" in table["default (LSODA rtol 1e-8)"]
+    default = next(k for k in table if k.startswith("default ("))
+    assert "aft" in table[default]
     assert (tmp_path / "barrier_leak_aft.png").stat().st_size > 10_000
     assert "paper:" in out
 

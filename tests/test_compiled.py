@@ -27,7 +27,7 @@ from auvblocks.exceptions import ParameterError, SingularityError
 from auvblocks.sim.compiled import CompiledLoop, compile_loop, compiled_closed_loop
 from auvblocks.sim.diagram import DIAGRAM_OUTPUTS, break_loop, closed_loop
 from auvblocks.sim.options import ALLOCATIONS
-from auvblocks.sim.simulate import Scenario, paper_scenarios, simulate
+from auvblocks.sim.simulate import SCIPY_FALLBACK, Scenario, paper_scenarios, simulate
 
 options = st.builds(
     LoopOptions,
@@ -119,6 +119,8 @@ def test_block_without_kernel_and_inputs_is_refused():
 
 
 def _compare(scenario: Scenario, tol: float = 1e-6):
+    # the same (scipy) integrator on both: the diagram path runs radau5's scipy fallback
+    scenario = dataclasses.replace(scenario, solver=SCIPY_FALLBACK[scenario.controller])
     comp = simulate(dataclasses.replace(scenario, path="compiled"))
     diag = simulate(dataclasses.replace(scenario, path="diagram"))
     np.testing.assert_array_equal(comp.t, diag.t)
@@ -176,7 +178,13 @@ def test_trajectories_match_paper_scenarios(name):
 
 
 def test_explicit_system_argument_is_used():
-    sc = Scenario(controller="baseline", fault="aft", fault_time=2.0, duration=4.0)
+    sc = Scenario(
+        controller="baseline",
+        fault="aft",
+        fault_time=2.0,
+        duration=4.0,
+        solver=SCIPY_FALLBACK["baseline"],  # the one integrator that runs both
+    )
     a = simulate(sc, system=sc.system("diagram"))
     b = simulate(sc)
     assert b.scenario.path == "compiled"

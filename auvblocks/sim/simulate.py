@@ -6,6 +6,10 @@ onsets), restarting the solver at each one, and joins the pieces into one
 ``TimeResponseData``. At an event time the response holds two samples: the
 value just before and just after.
 
+The default integrator is the compiled Radau IIA(5) of :mod:`auvblocks.sim.integrate`,
+which also locates the actuator-limit switches; scipy's ``solve_ivp`` methods are the
+reference path (``SolverOptions(method=...)``).
+
 Two executions of one loop description can be integrated (``Scenario.path``):
 ``"compiled"`` (the default), the diagram compiled by
 :func:`auvblocks.sim.compiled.compile_loop`, or ``"diagram"``, the
@@ -110,22 +114,30 @@ SCIPY_FALLBACK = {
 def default_solver(controller: str) -> SolverOptions:
     """The integrator settings :class:`Scenario` uses unless told otherwise.
 
-    Chosen by measurement (``analysis/solver_study.md``): accuracy against a
-    tight-tolerance reference and cost, per controller.
+    Chosen by measurement (``analysis/solver_study.md``, "Compiled Radau IIA(5) with
+    actuator-limit modes"): radau5, rtol 1e-6, atol 1e-8, for both controllers.
 
-    - baseline: LSODA, rtol 1e-6, atol 1e-8. Every paper metric equals the
-      rtol 1e-10 reference's to the printed digit; max |z error| < 2e-5 m,
-      max |theta error| < 3e-5 deg; the cheapest method at that accuracy.
-    - proposed: LSODA, rtol 1e-8, atol 1e-10. The saturation-aware law switches
-      at the actuator limits (F_dot jumps between xi_dot and 0 with the barrier
-      weight near 1): Radau and BDF fail there below rtol 1e-4 and RK45 below
-      1e-6, and at rtol 1e-6 LSODA's pitch metrics are still off by up to 6 deg.
-      At 1e-8 they agree with a 1e-9 run to about 1e-3 deg.
+    - The actuator-limit switches are located as events, so the right-hand side is
+      smooth between them and the saturation-aware runs converge: the default and
+      10x and 100x tighter tolerances agree within 2e-3 deg on every pitch metric and
+      4e-5 m (or s) on every depth metric of proposed_aft and proposed_surface.
+    - The five paper scenarios give the previous defaults' metrics (scipy LSODA, rtol
+      1e-6 baseline / 1e-8 proposed) to the printed digits, with fewer evaluations,
+      faster.
+    - scipy's methods stay selectable (the reference path); :data:`SCIPY_FALLBACK`
+      holds the previous defaults, used where radau5 cannot run.
+
+    Parameters
+    ----------
+    controller : {"baseline", "proposed"}
+        The controller.
+
+    Returns
+    -------
+    SolverOptions
     """
     choice(controller, "controller", CONTROLLERS)
-    if controller == "proposed":
-        return SolverOptions(method="LSODA", rtol=1e-8, atol=1e-10)
-    return SolverOptions(method="LSODA", rtol=1e-6, atol=1e-8)
+    return SolverOptions(method="radau5", rtol=1e-6, atol=1e-8)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -414,6 +426,13 @@ def simulate(
     -------
     ScenarioResponse
         Time [s], outputs and states by name (angles in rad), and how the run went.
+
+    Notes
+    -----
+    ``scenario.solver.method == "radau5"`` (the default) integrates the compiled loop
+    in compiled code (:func:`auvblocks.sim.integrate.integrate_loop`); a diagram, a
+    loop with Python-evaluated sources or a ``disturbance`` is integrated instead by
+    scipy with :data:`SCIPY_FALLBACK` of the controller. Other methods are scipy's.
     """
     if not isinstance(scenario, Scenario):
         raise ParameterError(f"scenario must be a Scenario, got {type(scenario).__name__}")
