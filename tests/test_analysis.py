@@ -54,10 +54,13 @@ def test_bench_quick(tmp_path):
         assert {
             "diagram_s",
             "default_s",
+            "scipy_s",
             "floor_s",
             "diagram_evals",
             "default_evals",
             "floor_evals",
+            "nfev",
+            "rhs_eval_s",
         } <= set(row)
 
 

@@ -1,19 +1,26 @@
-"""Benchmark: the block diagram, the default ``simulate`` path, and a compiled floor.
+"""Benchmark: the default ``simulate`` path, the scipy reference path, a floor, the diagram.
 
-For each of the five paper scenarios, in one process, with the scenario's default
-solver and tolerances, piecewise at the same event times:
+For each of the five paper scenarios, in one process, piecewise at the same event times:
 
-(a) ``diagram``: the ten-block ``ct.interconnect`` through ``ct.input_output_response``,
-    one call per segment;
-(b) ``default``: ``auvblocks.sim.simulate(scenario)`` (the compiled loop);
-(c) ``floor``: the library's kernels as one compiled right-hand side with the reference
-    and faults inside it, driven by the same scipy solver (``floor.py``).
+(a) ``default``: ``auvblocks.simulate(scenario)`` with the scenario's default solver
+    (the compiled Radau IIA(5) of ``auvblocks.sim.integrate``, rtol 1e-6);
+(b) ``scipy``: ``simulate`` on the same compiled loop with scipy's ``solve_ivp`` at the
+    previous defaults (``SCIPY_FALLBACK``: LSODA rtol 1e-6 baseline / 1e-8 proposed),
+    the reference path;
+(c) ``floor``: the compiled loop called straight from scipy's solver, same settings as
+    (b) (``floor.py``);
+(d) ``diagram``: the ten-block ``ct.interconnect`` through ``ct.input_output_response``,
+    one call per segment, same settings as (b).
+
+Besides, ``rhs_eval_s``: one call of the compiled loop (``loop_eval``), timed in a compiled
+loop of many calls on a state of the scenario's trajectory, in the same process.
 
 Wall times are medians over repeats (each includes building the system and evaluating
 the outputs at every sample); evaluations count right-hand-side calls, Jacobian ones
-included. Run ``python analysis/bench/run.py [--quick] [--json FILE]``; ``--quick``
-uses a 6 s horizon (faults at 5.5 s, after the limit crossings at 5 s) and one
-repeat, for a CI smoke run.
+included (``nfev`` is the default path's). Run
+``python analysis/bench/run.py [--quick] [--paths default,scipy,floor,diagram] [--json FILE]``;
+``--quick`` uses a 6 s horizon (faults at 5.5 s, after the limit crossings at 5 s) and
+one repeat, for a CI smoke run. The JSON holds every figure under ``scenarios.<name>``.
 """
 
 from __future__ import annotations
@@ -21,6 +28,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import os
 import statistics
 import sys
 import time
@@ -33,13 +41,72 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from floor import simulate_floor  # noqa: E402
 
+from auvblocks.model.kernels import jit  # noqa: E402
+from auvblocks.sim.compiled import loop_eval  # noqa: E402
 from auvblocks.sim.simulate import (  # noqa: E402
+    SCIPY_FALLBACK,
     Scenario,
     event_times,
     paper_scenarios,
     segment_grid,
     simulate,
 )
+
+PATHS = ("default", "scipy", "floor", "diagram")
+
+
+def _scipy(scenario: Scenario) -> Scenario:
+    """The scenario on the scipy reference settings."""
+    return dataclasses.replace(scenario, solver=SCIPY_FALLBACK[scenario.controller])
+
+
+@jit
+def _repeat_loop_eval(n, t, x, ext, prog, data, work, scratch, dx, no_y):
+    acc = 0.0
+    for k in range(n):
+        x[0] += 1e-12 * (k % 3 - 1)  # keep the calls from being hoisted
+        loop_eval(t, x, ext, prog, data, work, scratch, dx, no_y)
+        acc += dx[-1]
+    return acc
+
+
+def rhs_eval_seconds(scenario: Scenario, x: np.ndarray, t: float, n: int = 100_000) -> float:
+    """One compiled-loop evaluation [s], timed in a compiled loop (median of 5 batches).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Whose loop to evaluate.
+    x : (nstates,) array
+        The state to evaluate at.
+    t : float
+        The time to evaluate at [s].
+    n : int
+        Calls per batch.
+
+    Returns
+    -------
+    float
+    """
+    loop = scenario.system("compiled").compiled
+    args = (
+        float(t),
+        np.array(x, dtype=float),
+        np.zeros(len(loop.input_labels)),
+        loop.program,
+        loop.data,
+        loop.work.copy(),
+        loop.scratch.copy(),
+        np.empty(loop.nstates),
+        np.empty(0),
+    )
+    _repeat_loop_eval(10, *args)
+    batches = []
+    for _ in range(5):
+        start = time.perf_counter()
+        _repeat_loop_eval(n, *args)
+        batches.append((time.perf_counter() - start) / n)
+    return statistics.median(batches)
 
 
 def run_diagram(scenario: Scenario):
@@ -54,7 +121,7 @@ def run_diagram(scenario: Scenario):
         return rhs(t, x, u)
 
     sys_._rhs = counting_rhs  # instance attribute: input_output_response calls sys._rhs
-    opts = scenario.solver
+    opts = _scipy(scenario).solver
     events = event_times(scenario)
     x = np.zeros(sys_.nstates)
     ts, xs = [], []
@@ -80,9 +147,18 @@ def run_default(scenario: Scenario):
     return resp.time, resp.states, resp.nfev, time.perf_counter() - start
 
 
+def run_scipy(scenario: Scenario):
+    start = time.perf_counter()
+    resp = simulate(_scipy(scenario))
+    return resp.time, resp.states, resp.nfev, time.perf_counter() - start
+
+
 def run_floor(scenario: Scenario):
-    t, X, _, nfev, wall = simulate_floor(scenario)
+    t, X, _, nfev, wall = simulate_floor(_scipy(scenario))
     return t, X, nfev, wall
+
+
+RUNNERS = {"default": run_default, "scipy": run_scipy, "floor": run_floor, "diagram": run_diagram}
 
 
 def scenarios(quick: bool) -> dict[str, Scenario]:
@@ -95,63 +171,89 @@ def scenarios(quick: bool) -> dict[str, Scenario]:
     return out
 
 
-def bench(quick: bool = False, repeats: int = 3, diagram_repeats: int = 1) -> dict:
-    """Run the three paths on every scenario; return the JSON-ready result."""
+def bench(quick: bool = False, repeats: int = 3, diagram_repeats: int = 1, paths=PATHS) -> dict:
+    """Run the chosen paths on every scenario; return the JSON-ready result."""
     # warm-up: compile (or load from numba's cache) every kernel before timing
     warm = Scenario(controller="proposed", fault="aft", fault_time=0.5, duration=1.0)
-    run_default(warm)
-    run_floor(warm)
+    for path in paths:
+        if path != "diagram":
+            RUNNERS[path](warm)
     result = {
         "quick": quick,
+        "paths": list(paths),
         "repeats": repeats,
         "diagram_repeats": diagram_repeats,
+        "load_before": os.getloadavg(),
         "scenarios": {},
     }
     for name, sc in scenarios(quick).items():
-        row = {"solver": dataclasses.asdict(sc.solver), "duration": sc.duration}
+        row = {
+            "solver": dataclasses.asdict(sc.solver),
+            "scipy_solver": dataclasses.asdict(_scipy(sc).solver),
+            "duration": sc.duration,
+        }
         ref = None
-        for path, fn, n in (
-            ("default", run_default, repeats),
-            ("floor", run_floor, repeats),
-            ("diagram", run_diagram, diagram_repeats),
-        ):
+        for path in paths:
+            n = diagram_repeats if path == "diagram" else repeats
             walls, evals = [], None
             for _ in range(n):
-                t, X, evals, wall = fn(sc)
+                t, X, evals, wall = RUNNERS[path](sc)
                 walls.append(wall)
             row[f"{path}_s"] = statistics.median(walls)
             row[f"{path}_evals"] = int(evals)
             row[f"{path}_us_per_eval"] = 1e6 * row[f"{path}_s"] / max(evals, 1)
             if ref is None:
                 ref = (t, X)
-            else:  # same trajectory: report the largest z and theta difference to default
+            else:  # same trajectory: report the largest z and theta difference to the first
                 same = X.shape == ref[1].shape
                 row[f"{path}_max_dz_m"] = float(np.abs(X[14] - ref[1][14]).max()) if same else None
                 row[f"{path}_max_dtheta_rad"] = (
                     float(np.abs(X[16] - ref[1][16]).max()) if same else None
                 )
-        row["default_over_floor"] = row["default_s"] / row["floor_s"]
-        row["diagram_over_default"] = row["diagram_s"] / row["default_s"]
+        k = min(len(ref[0]) - 1, int(np.searchsorted(ref[0], min(60.0, ref[0][-1]))))
+        row["rhs_eval_s"] = rhs_eval_seconds(sc, ref[1][:, k], float(ref[0][k]))
+        if "default_evals" in row:
+            row["nfev"] = row["default_evals"]
+            row["default_over_nfev_rhs"] = row["default_s"] / (row["nfev"] * row["rhs_eval_s"])
+        if "default_s" in row and "scipy_s" in row:
+            row["scipy_over_default"] = row["scipy_s"] / row["default_s"]
+        if "default_s" in row and "floor_s" in row:
+            row["default_over_floor"] = row["default_s"] / row["floor_s"]
+        if "default_s" in row and "diagram_s" in row:
+            row["diagram_over_default"] = row["diagram_s"] / row["default_s"]
         result["scenarios"][name] = row
         print(f"  {name}: done", file=sys.stderr, flush=True)
+    result["load_after"] = os.getloadavg()
     return result
+
+
+def _cell(row: dict, key: str, fmt: str) -> str:
+    return "-" if key not in row else format(row[key], fmt)
 
 
 def table(result: dict) -> str:
     """The result as a Markdown table."""
+    cols = [
+        ("rhs_eval us", "rhs_eval_s", None),
+        ("default s", "default_s", ".3f"),
+        ("default evals", "default_evals", "d"),
+        ("scipy s", "scipy_s", ".3f"),
+        ("scipy evals", "scipy_evals", "d"),
+        ("floor s", "floor_s", ".3f"),
+        ("diagram s", "diagram_s", ".2f"),
+        ("scipy/default", "scipy_over_default", ".1f"),
+        ("default/(nfev rhs_eval)", "default_over_nfev_rhs", ".2f"),
+    ]
     lines = [
-        "| scenario | diagram s | default s | floor s | diagram evals | default evals | "
-        "floor evals | us/eval d/def/fl | diagram/default | default/floor |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| scenario | " + " | ".join(c[0] for c in cols) + " |",
+        "|---" * (len(cols) + 1) + "|",
     ]
     for name, r in result["scenarios"].items():
-        lines.append(
-            f"| {name} | {r['diagram_s']:.2f} | {r['default_s']:.3f} | {r['floor_s']:.3f} | "
-            f"{r['diagram_evals']} | {r['default_evals']} | {r['floor_evals']} | "
-            f"{r['diagram_us_per_eval']:.0f}/{r['default_us_per_eval']:.1f}/"
-            f"{r['floor_us_per_eval']:.1f} | {r['diagram_over_default']:.0f}x | "
-            f"{r['default_over_floor']:.2f} |"
-        )
+        cells = [
+            f"{1e6 * r['rhs_eval_s']:.2f}" if key == "rhs_eval_s" else _cell(r, key, fmt)
+            for _, key, fmt in cols
+        ]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
@@ -166,10 +268,19 @@ def main(argv: list[str] | None = None) -> int:
         help="repeats of the default and floor paths (median reported)",
     )
     parser.add_argument("--diagram-repeats", type=int, default=None)
+    parser.add_argument(
+        "--paths",
+        default=",".join(PATHS),
+        help=f"comma-separated paths to run, of {','.join(PATHS)} (default: all)",
+    )
     args = parser.parse_args(argv)
+    paths = [p.strip() for p in args.paths.split(",") if p.strip()]
+    bad = [p for p in paths if p not in PATHS]
+    if bad or not paths:
+        parser.error(f"--paths: unknown {bad}; choose from {','.join(PATHS)}")
     repeats = args.repeats or (1 if args.quick else 5)
     diagram_repeats = args.diagram_repeats or (1 if args.quick else 3)
-    result = bench(args.quick, repeats, diagram_repeats)
+    result = bench(args.quick, repeats, diagram_repeats, paths)
     print(table(result))
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
