@@ -62,13 +62,18 @@ def test_affine_input_and_output_grid_inside_the_steps():
     assert np.abs(run.X[0] - (1 - np.exp(-t))).max() < 1e-7
 
 
-def test_threshold_crossing_is_located_exactly():
-    # x' = x, x(0) = 1 reaches 2 at ln 2; the event fires once, the solution goes on
+@pytest.mark.parametrize("rtol", [1e-6, 1e-8, 1e-10])
+def test_threshold_crossing_is_located_exactly(rtol):
+    # x' = x, x(0) = 1 reaches 2 at ln 2; the event fires once, the solution goes on. The
+    # crossing is located on the dense output to 1e-13 s, so its error is the solution's
+    # (about rtol x / x' here)
     t = np.linspace(0.0, 1.0, 11)
-    run = integrate_affine([[1.0]], [0.0], [1.0], t, events=([[1.0]], [2.0]), rtol=1e-8)
+    run = integrate_affine(
+        [[1.0]], [0.0], [1.0], t, events=([[1.0]], [2.0]), rtol=rtol, atol=rtol / 100
+    )
     assert run.counters["nevents"] == 1
-    assert run.event_times[0] == pytest.approx(math.log(2.0), abs=1e-9)
-    assert run.X[0, -1] == pytest.approx(math.e, rel=1e-7)
+    assert run.event_times[0] == pytest.approx(math.log(2.0), abs=0.5 * rtol)
+    assert run.X[0, -1] == pytest.approx(math.e, rel=rtol)
 
 
 def test_bouncing_ball_event_times_and_reset():

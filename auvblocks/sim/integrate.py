@@ -137,6 +137,8 @@ _C, _T, _TI, _GAMMA, _MU, _E, _P = _coefficients()
 _C1, _C2 = float(_C[0]), float(_C[1])
 
 _NEWTON_MAXITER = 6
+#: a Newton contraction rate above which the Jacobian is recomputed after a step
+_JAC_RATE = 0.1
 _MIN_FACTOR, _MAX_FACTOR = 0.2, 10.0
 _EPS = float(np.finfo(float).eps)
 
@@ -410,8 +412,13 @@ def _on_event(problem, k, t, x, args):
 
 
 @_k.jit
-def _newton(problem, t, h, y, sc, args, fw, luc, cv, lur, pr, pc, tol):
-    """Simplified Newton on the stage equations; (converged, iterations, rate, finite, nfev)."""
+def _newton(problem, t, h, y, sc, args, fw, luc, cv, lur, pr, pc, tol, faccon):
+    """Simplified Newton on the stage equations.
+
+    ``faccon`` is the last step's contraction factor rate / (1 - rate): with it the first
+    iterate can already be accepted (Hairer & Wanner's test). Returns (converged,
+    iterations, rate, finite, nfev, contraction factor).
+    """
     n = y.shape[0]
     z = fw[_Z : _Z + 3]
     w = fw[_W : _W + 3]
@@ -426,6 +433,7 @@ def _newton(problem, t, h, y, sc, args, fw, luc, cv, lur, pr, pc, tol):
     dn_old = -1.0
     rate = 1.0
     nfev = 0
+    fac = max(faccon, _EPS) ** 0.8
     for it in range(_NEWTON_MAXITER):
         for s in range(3):
             for i in range(n):
@@ -435,7 +443,7 @@ def _newton(problem, t, h, y, sc, args, fw, luc, cv, lur, pr, pc, tol):
         for s in range(3):
             for i in range(n):
                 if not math.isfinite(fs[s, i]):
-                    return False, it + 1, rate, False, nfev
+                    return False, it + 1, rate, False, nfev, fac
         for i in range(n):
             g0 = _TI[0, 0] * fs[0, i] + _TI[0, 1] * fs[1, i] + _TI[0, 2] * fs[2, i]
             g1 = _TI[1, 0] * fs[0, i] + _TI[1, 1] * fs[1, i] + _TI[1, 2] * fs[2, i]
@@ -455,18 +463,17 @@ def _newton(problem, t, h, y, sc, args, fw, luc, cv, lur, pr, pc, tol):
         for i in range(n):
             for r in range(3):
                 z[r, i] = _T[r, 0] * w[0, i] + _T[r, 1] * w[1, i] + _T[r, 2] * w[2, i]
+        if not math.isfinite(dn):
+            return False, it + 1, rate, False, nfev, fac
         if dn_old > 0.0:
             rate = dn / dn_old
-            if rate >= 1.0 or rate ** (_NEWTON_MAXITER - it) / (1.0 - rate) * dn > tol:
-                return False, it + 1, rate, True, nfev
-            if rate / (1.0 - rate) * dn < tol:
-                return True, it + 1, rate, True, nfev
-        if dn == 0.0:
-            return True, it + 1, rate, True, nfev
-        if not math.isfinite(dn):
-            return False, it + 1, rate, False, nfev
+            if rate >= 0.99 or rate ** (_NEWTON_MAXITER - it) / (1.0 - rate) * dn > tol:
+                return False, it + 1, rate, True, nfev, fac
+            fac = rate / (1.0 - rate)
+        if dn == 0.0 or fac * dn <= tol:
+            return True, it + 1, rate, True, nfev, fac
         dn_old = dn
-    return False, _NEWTON_MAXITER, rate, True, nfev
+    return False, _NEWTON_MAXITER, rate, True, nfev, fac
 
 
 @_k.jit
@@ -612,6 +619,7 @@ def radau5(
     err_old = 0.0
     first = True
     rejected = False
+    faccon = 1.0
     status = 0
     while t < t1:
         if steps >= max_steps or nfev >= max_nfev:
@@ -649,9 +657,10 @@ def radau5(
             for s in range(3):
                 for i in range(n):
                     z[s, i] = 0.0
-        ok, n_iter, rate, finite, nf = _newton(
-            problem, t, h, y, sc, args, fw, cw, cv, lur, pr, pc, tol
+        ok, n_iter, rate, finite, nf, fac = _newton(
+            problem, t, h, y, sc, args, fw, cw, cv, lur, pr, pc, tol, faccon
         )
+        faccon = fac
         nfev += nf
         if not ok:
             counters[4] += 1
@@ -737,6 +746,7 @@ def radau5(
             have_poly = False
             first = True
             rejected = False
+            faccon = 1.0
             continue
         t = t_new
         for i in range(n):
@@ -755,7 +765,7 @@ def radau5(
             factor = min(1.0, factor)
         h_old = h
         err_old = max(en, 1e-2)
-        recompute = n_iter > 2 and rate > 1e-3
+        recompute = n_iter > 2 and rate > _JAC_RATE
         if not recompute and 1.0 <= factor <= 1.2:
             factor = 1.0  # keep h and the factorisations
         h *= factor
