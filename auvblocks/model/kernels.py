@@ -67,6 +67,7 @@ __all__ = [
     "saturation_aware_law",
     "actuator_rhs",
     "actuator_output",
+    "actuator_mode_output",
     "actuator_forces",
     "allocate",
 ]
@@ -711,6 +712,34 @@ def actuator_output(
     if not filter_first or abs(xi) < limit:
         return xi, xi_dot
     return np.copysign(limit, xi), 0.0
+
+
+@jit
+def actuator_mode_output(
+    xi: float, xi_dot: float, mode: float, limit: float
+) -> tuple[float, float]:
+    """(F, F_dot) of a healthy "filter_then_saturate" actuator in a limit mode.
+
+    ``mode`` 0 (inside): (xi, xi_dot), xi clipped at +-1.5 limit (only trial iterates of
+    an integrator get there); +1 / -1 (at a limit): (+-limit, 0).
+
+    Parameters
+    ----------
+    xi, xi_dot : float
+        Filter state and rate.
+    mode : float
+        0 inside, +1 at +limit, -1 at -limit.
+    limit : float
+        The actuator's limit [N or N m].
+
+    Returns
+    -------
+    tuple of float
+        (F, F_dot).
+    """
+    if mode == 0.0:
+        return min(max(xi, -1.5 * limit), 1.5 * limit), xi_dot
+    return np.copysign(limit, mode), 0.0
 
 
 @jit
