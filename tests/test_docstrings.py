@@ -48,7 +48,7 @@ import auvblocks
 #: subpackage such as ``model`` or a top-level module such as ``exceptions``). The package
 #: root (``auvblocks/__init__.py``) is always walked. ``_checks`` is private, but it is the
 #: argument-checking vocabulary every layer shares, so it is held to the same standard.
-#: ``faults`` and ``allocation`` are facades: they define nothing and re-export names
+#: ``faults``, ``allocation`` and ``plotting`` are facades: they define nothing and re-export names
 #: checked where they are defined (see :func:`_checked_facade`).
 #: Goal: all layers (``ALL_LAYERS``); extend this tuple as each layer passes.
 #: Not yet: ``campaign`` (being rewritten; add it when the rewrite lands).
@@ -63,6 +63,7 @@ LAYERS_CHECKED: tuple[str, ...] = (
     "cli",
     "faults",
     "allocation",
+    "plotting",
 )
 
 ALL_LAYERS = tuple(sorted(info.name for info in pkgutil.iter_modules(auvblocks.__path__)))

@@ -157,7 +157,7 @@ def test_actuator_kernel_reads_its_mode_from_scratch():
     lim = k.params[0]
     y = np.empty(2)
     x = np.array([1.2 * lim, 3.0])
-    healthy = np.array([0.0, 1.0])
+    healthy = np.array([0.0, 1.0, 0.0, 0.0, 0.0, 1.0])  # command, no fault
     for w, expect in [
         ([0.0, 0.0], (lim, 0.0)),  # modes off: pointwise sat(xi)
         ([1.0, 1.0], (lim, 0.0)),  # at +limit
@@ -168,7 +168,8 @@ def test_actuator_kernel_reads_its_mode_from_scratch():
         assert tuple(y) == pytest.approx(expect)
     k.output(0.0, np.array([9 * lim, 1.0]), healthy, k.params, np.array([0.0, 1.0]), y)
     assert y[0] == pytest.approx(1.5 * lim)  # trial iterates far outside are clipped
-    k.output(0.0, x, np.array([0.0, 0.0]), k.params, np.array([1.0, 1.0]), y)
+    failed = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+    k.output(0.0, x, failed, k.params, np.array([1.0, 1.0]), y)
     assert tuple(y) == (0.0, 0.0)  # a failed actuator: zero in any mode
     # the block's ct.nlsys (the diagram path) is the pointwise model
     np.testing.assert_allclose(blk.output(0.0, x, healthy), [lim, 0.0])

@@ -19,7 +19,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "auvblocks"
 LAYERS = ("model", "blocks", "sim", "linear", "report", "campaign", "cli")
 BASE = {"exceptions", "_checks"}
 #: public modules at the top that only re-export a library's names from its layer
-FACADES = {"faults", "allocation"}
+FACADES = {"faults", "allocation", "plotting"}
 
 
 def _imported_layers(path: Path) -> set[str]:

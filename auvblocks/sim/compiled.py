@@ -279,8 +279,28 @@ def loop_outputs(
 
 
 @_k.jit
-def mode_events(x, scr, fdata, acts, g):
-    """The mode-switch functions of the actuators in ``acts`` into ``g`` (2 per row)."""
+def mode_events(
+    x: NDArray[np.float64],
+    scr: NDArray[np.float64],
+    fdata: NDArray[np.float64],
+    acts: NDArray[np.int64],
+    g: NDArray[np.float64],
+) -> None:
+    """The mode-switch functions of the actuators in ``acts`` into ``g`` (2 per row).
+
+    Parameters
+    ----------
+    x : (nstates,) array
+        State.
+    scr : array
+        The loop's scratch (holds each actuator's mode).
+    fdata : array
+        The loop's parameters (each actuator's limit).
+    acts : (k, 3) int array
+        :attr:`CompiledLoop.mode_table`.
+    g : (2 k,) array
+        Output: event functions, rising through 0 at a switch.
+    """
     for i in range(acts.shape[0]):
         xi = x[acts[i, 0]]
         m = scr[acts[i, 1]]
@@ -297,8 +317,18 @@ def mode_events(x, scr, fdata, acts, g):
 
 
 @_k.jit
-def mode_flip(k, scr, acts):
-    """Event ``k`` of :func:`mode_events` happened: switch that actuator's mode."""
+def mode_flip(k: int, scr: NDArray[np.float64], acts: NDArray[np.int64]) -> None:
+    """Event ``k`` of :func:`mode_events` happened: switch that actuator's mode.
+
+    Parameters
+    ----------
+    k : int
+        Event number.
+    scr : array
+        The loop's scratch (modes), updated.
+    acts : (k, 3) int array
+        :attr:`CompiledLoop.mode_table`.
+    """
     wo = acts[k // 2, 1]
     if scr[wo] == 0.0:
         scr[wo] = 1.0 if k % 2 == 0 else -1.0
@@ -307,8 +337,25 @@ def mode_flip(k, scr, acts):
 
 
 @_k.jit
-def set_modes_from_state(x, scr, fdata, acts):
-    """Switch the modes on, each set from its filter state (inside, or at which limit)."""
+def set_modes_from_state(
+    x: NDArray[np.float64],
+    scr: NDArray[np.float64],
+    fdata: NDArray[np.float64],
+    acts: NDArray[np.int64],
+) -> None:
+    """Switch the modes on, each set from its filter state (inside, or at which limit).
+
+    Parameters
+    ----------
+    x : (nstates,) array
+        State.
+    scr : array
+        The loop's scratch, updated.
+    fdata : array
+        The loop's parameters (limits).
+    acts : (k, 3) int array
+        :attr:`CompiledLoop.mode_table`.
+    """
     for i in range(acts.shape[0]):
         xi = x[acts[i, 0]]
         lim = fdata[acts[i, 2]]

@@ -540,33 +540,63 @@ def _initial_step(problem, t, y, f0, args, span, rtol, atol, tmp, f1):
 
 @_k.jit
 def radau5(
-    problem,
-    nev,
-    args,
-    t0,
-    t1,
-    x,
-    rtol,
-    atol,
-    h0,
-    max_step,
-    max_steps,
-    max_nfev,
-    t_out,
-    X_out,
-    ev_t,
-    ev_k,
-    work,
-    counters,
-):
+    problem: int,
+    nev: int,
+    args: tuple,
+    t0: float,
+    t1: float,
+    x: NDArray[np.float64],
+    rtol: float,
+    atol: float,
+    h0: float,
+    max_step: float,
+    max_steps: int,
+    max_nfev: int,
+    t_out: NDArray[np.float64],
+    X_out: NDArray[np.float64],
+    ev_t: NDArray[np.float64],
+    ev_k: NDArray[np.int64],
+    work: tuple,
+    counters: NDArray[np.int64],
+) -> tuple[int, float, float]:
     """Integrate problem ``problem`` (a ``PROBLEM_*`` code) on [t0, t1] (t1 > t0) by Radau IIA(5).
 
-    ``x`` (n,) is the initial state, overwritten with the final one. ``X_out[:, j]`` is
-    filled for every ``t_out[j]`` in [t0, t_end] (``t_out`` sorted); events are logged
-    in ``ev_t``/``ev_k`` up to their length. ``h0 <= 0`` chooses the first step;
-    ``work`` is :func:`radau5_work`'s tuple; ``counters`` (int64, len(COUNTERS)) is
-    accumulated. ``max_step`` caps the step; ``max_steps``/``max_nfev`` bound the steps
-    and the evaluations of this call. Returns ``(status, t_end, h_next)``.
+    Parameters
+    ----------
+    problem : int
+        A ``PROBLEM_*`` code (the loop, or the affine test problem).
+    nev : int
+        Number of event functions.
+    args : tuple
+        The problem's arrays (for the loop: program, data, work, scratch, ...).
+    t0, t1 : float
+        Interval [s].
+    x : (n,) array
+        Initial state, overwritten with the final one.
+    rtol, atol : float
+        Tolerances.
+    h0 : float
+        First step [s]; <= 0 chooses it.
+    max_step : float
+        Largest step [s].
+    max_steps, max_nfev : int
+        Bounds on the steps and the evaluations of this call.
+    t_out : (m,) array
+        Output times, sorted; ``X_out[:, j]`` is filled for every ``t_out[j]`` in
+        [t0, t_end].
+    X_out : (n, m) array
+        Output states.
+    ev_t, ev_k : arrays
+        Event log (times, event numbers), filled up to their length.
+    work : tuple
+        :func:`radau5_work`'s arrays.
+    counters : (len(COUNTERS),) int64 array
+        Work counters, accumulated.
+
+    Returns
+    -------
+    tuple
+        ``(status, t_end, h_next)``.
     """
     fw, mw, cw, cv, iw, gw = work
     n = x.shape[0]
@@ -862,7 +892,33 @@ class LoopRun:
         at its lower one.
     """
 
-    def __init__(self, status, t_end, segment, X, counters, ev_t, ev_k):
+    def __init__(
+        self,
+        status: int,
+        t_end: float,
+        segment: int,
+        X: NDArray[np.float64],
+        counters: NDArray[np.int64],
+        ev_t: NDArray[np.float64],
+        ev_k: NDArray[np.int64],
+    ) -> None:
+        """Collect a run's results.
+
+        Parameters
+        ----------
+        status : int
+            ``STATUS_*`` code.
+        t_end : float
+            Where the run stopped [s].
+        segment : int
+            The segment it stopped in.
+        X : (nstates, n) array
+            States at the output times.
+        counters : (len(COUNTERS),) int array
+            The work counters, in :data:`COUNTERS` order.
+        ev_t, ev_k : arrays
+            The event log (times, event numbers).
+        """
         self.status = int(status)
         self.t_end = float(t_end)
         self.segment = int(segment)

@@ -30,9 +30,9 @@ from .diagram import closed_loop
 
 __all__ = ["entry_points", "kernels_cold", "warmup", "EXPECTED_COMPILE_S"]
 
-#: The cold compile time of :func:`warmup` measured on the project's 2-core machine [s]
-#: (23-25 s of CPU, 30-36 s of wall time with the cores shared).
-EXPECTED_COMPILE_S = 30
+#: The cold compile time of :func:`warmup` on the project's 2-core machine [s]: the
+#: loop's kernels (23-25 s of CPU) and the compiled Radau integrator (about 1 minute).
+EXPECTED_COMPILE_S = 90
 
 
 def _probe_loop() -> CompiledLoop:
@@ -112,8 +112,9 @@ def kernels_cold(loop: CompiledLoop | None = None) -> bool:
 def warmup(controllers: tuple[str, ...] = ("proposed", "baseline")) -> float:
     """Compile (or load from the cache) the kernels a simulation runs; the time it took.
 
-    Builds ``compile_loop(closed_loop(controller=...))`` for each controller and
-    evaluates its right-hand side and its outputs once.
+    Builds ``compile_loop(closed_loop(controller=...))`` for each controller,
+    evaluates its right-hand side and its outputs once, and runs a 0.2 s scenario
+    with the default (compiled Radau) solver.
 
     Parameters
     ----------
@@ -132,4 +133,7 @@ def warmup(controllers: tuple[str, ...] = ("proposed", "baseline")) -> float:
         x, u = np.zeros(loop.nstates), np.zeros(len(loop.input_labels))
         loop.rhs(0.0, x, u)
         loop.outputs(np.zeros(2), np.zeros((loop.nstates, 2)), np.zeros((u.size, 2)))
+    from .simulate import Scenario, simulate  # the integrator's compiled code
+
+    simulate(Scenario(controller=controllers[0], duration=0.2, dt=0.1))
     return time.perf_counter() - start
