@@ -24,7 +24,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from auvblocks.campaign.sweep import grid, parse_range, save, sweep  # noqa: E402
+from auvblocks.campaign import grid, parse_range, save, sweep  # noqa: E402
 
 HERE = Path(__file__).parent
 OUT = HERE / "out"

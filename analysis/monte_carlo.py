@@ -24,7 +24,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from auvblocks.campaign.sweep import monte_carlo, save, sweep  # noqa: E402
+from auvblocks.campaign import monte_carlo, save, sweep  # noqa: E402
 
 HERE = Path(__file__).parent
 OUT = HERE / "out"

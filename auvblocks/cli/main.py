@@ -22,7 +22,7 @@ COMMANDS = {
         "auvblocks.report.margins",
         "linear margin report at hover and flight operating points",
     ),
-    "sweep": ("auvblocks.campaign.sweep", "fault campaigns and Monte Carlo on an Executor"),
+    "sweep": ("auvblocks.campaign.cli", "fault campaigns and Monte Carlo on an Executor"),
 }
 
 

@@ -1,0 +1,587 @@
+"""Campaign cases: parameter names, stable case keys, grids and seeded Monte Carlo.
+
+A *case* is a flat mapping from parameter names to values, e.g.::
+
+    {"controller": "proposed", "fault": "aft", "fault_time": 40.0,
+     "vehicle.F_lim": 45.0, "vehicle.M.scale": 1.1}
+
+Parameter names (see :func:`parameter_names`):
+
+- a :class:`~auvblocks.Scenario` field listed in :data:`SCENARIO_PARAMS` (``controller``,
+  ``fault`` -- ``"none"`` or None for no fault --, ``fault_time``, ``duration``, ...);
+- a solver option: ``solver.method``, ``solver.rtol``, ``solver.atol``, ``solver.max_step``;
+- a vehicle or gain field, set to a value: ``vehicle.F_lim``, ``gains.k_f``, ...;
+- a numeric vehicle or gain field, multiplied by a factor: ``vehicle.M.scale``,
+  ``gains.Kp.scale``, ... (this is what :func:`monte_carlo` draws);
+- bookkeeping, carried into the results unchanged: ``sample``.
+
+:func:`grid` and :func:`monte_carlo` build lists of cases and check every one (names and
+values) before returning. :func:`case_key` names a case by a hash of its canonical
+description, so a campaign on disk can be resumed case by case.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import hashlib
+import itertools
+import json
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import ParameterError
+from ..model.params import Gains, Vehicle, paper_gains, paper_vehicle
+from ..sim.simulate import Scenario, SolverOptions
+
+__all__ = [
+    "CAMPAIGN_DT",
+    "DEFAULT_UNCERTAIN",
+    "MAX_CASES",
+    "SCENARIO_PARAMS",
+    "build_scenario",
+    "case_key",
+    "check_cases",
+    "grid",
+    "monte_carlo",
+    "normalise_case",
+    "parameter_names",
+    "parse_range",
+]
+
+#: The Scenario fields a case may set directly: the one list to extend when Scenario
+#: gains a field that campaigns should vary (everything else follows from it).
+SCENARIO_PARAMS: tuple[str, ...] = (
+    "controller",
+    "fault",
+    "fault_time",
+    "duration",
+    "actuator_model",
+    "allocation",
+    "coriolis",
+    "restoring",
+    "dt",
+)
+#: Solver options, as ``solver.<field>``.
+SOLVER_PARAMS = tuple(f"solver.{f.name}" for f in dataclasses.fields(SolverOptions))
+#: Columns carried through unchanged.
+META_PARAMS = ("sample",)
+#: Fields of Vehicle/Gains that a ``.scale`` factor may multiply (numeric ones).
+_SCALABLE = {
+    "vehicle": (
+        "M",
+        "D_lin",
+        "D_quad",
+        "L_f",
+        "L_a",
+        "F_lim",
+        "M_lim",
+        "thruster_tf",
+        "surface_tf",
+        "W",
+        "B",
+        "surface_ref_speed",
+    ),
+    "gains": ("Kp", "Lambda", "Kd", "gamma", "k_f", "k_a", "k_y", "lam", "eps"),
+}
+_FIELDS = {
+    "vehicle": tuple(f.name for f in dataclasses.fields(Vehicle)),
+    "gains": tuple(f.name for f in dataclasses.fields(Gains)),
+}
+
+#: What :func:`monte_carlo` perturbs by default: the model (M, D) and the actuator limits.
+DEFAULT_UNCERTAIN = (
+    "vehicle.M",
+    "vehicle.D_lin",
+    "vehicle.D_quad",
+    "vehicle.F_lim",
+    "vehicle.M_lim",
+)
+
+#: Output sampling of a campaign case [s] unless the case sets ``dt``. Campaign rows keep
+#: metrics, not trajectories; against the Scenario default of 0.05 s it changes the five
+#: paper scenarios' metrics by at most 0.03 deg and 0.003 s (below the printed 0.1) and
+#: cuts the cost of a baseline case by about a third (analysis/campaign_throughput.md).
+CAMPAIGN_DT = 0.2
+
+#: Default ceiling on the number of cases :func:`grid` and :func:`monte_carlo` build
+#: (about 30 min of baseline cases on 2 cores, a few hundred MB of case dicts). Pass
+#: ``max_cases=`` to go beyond it on purpose.
+MAX_CASES = 100_000
+
+
+# --------------------------------------------------------------------------- names
+
+
+def parameter_names() -> tuple[str, ...]:
+    """Every parameter name a case may use.
+
+    Returns
+    -------
+    tuple of str
+        Scenario fields, solver options, ``sample``, ``vehicle.<field>``,
+        ``gains.<field>`` and their ``.scale`` forms.
+    """
+    names = list(SCENARIO_PARAMS) + list(SOLVER_PARAMS) + list(META_PARAMS)
+    for group, fields in _FIELDS.items():
+        names += [f"{group}.{f}" for f in fields]
+        names += [f"{group}.{f}.scale" for f in _SCALABLE[group]]
+    return tuple(names)
+
+
+_KNOWN = frozenset(parameter_names())
+
+
+def _canonical(name: str) -> str:
+    """``vehicle__F_lim`` (keyword-argument spelling) -> ``vehicle.F_lim``."""
+    return name.replace("__", ".")
+
+
+def _check_name(name: str) -> str:
+    canon = _canonical(str(name))
+    if canon not in _KNOWN:
+        close = difflib.get_close_matches(canon, sorted(_KNOWN), n=3)
+        hint = f"; did you mean {', '.join(map(repr, close))}?" if close else ""
+        raise ParameterError(
+            f"unknown parameter {name!r}{hint} (see auvblocks.campaign.parameter_names())"
+        )
+    return canon
+
+
+def _check_count(value: Any, name: str, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ParameterError(f"{name} must be an integer, got {value!r}")
+    if value < minimum:
+        raise ParameterError(f"{name} must be >= {minimum}, got {value}")
+    return int(value)
+
+
+# ----------------------------------------------------------------------- scenarios
+
+
+def _fault_value(v: Any) -> Any:
+    return None if v is None or (isinstance(v, str) and v.lower() == "none") else v
+
+
+def _scale_factor(name: str, value: Any) -> float:
+    try:
+        factor = float(value)
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(f"{name} must be a real factor, got {value!r}") from exc
+    if not (math.isfinite(factor) and factor > 0):
+        raise ParameterError(f"{name} must be a finite factor > 0, got {value!r}")
+    return factor
+
+
+def _scaled(base: Any, values: dict[str, Any], scales: dict[str, float]) -> Any:
+    """``base.replace(...)`` with fields set by ``values``, then multiplied by ``scales``."""
+    changes = dict(values)
+    for field, factor in scales.items():
+        current = changes.get(field, getattr(base, field))
+        if isinstance(current, tuple):
+            changes[field] = tuple(float(c) * factor for c in current)
+        else:
+            changes[field] = np.asarray(current, dtype=float) * factor
+    return base.replace(**changes)
+
+
+def build_scenario(case: Mapping[str, Any]) -> Scenario:
+    """The :class:`~auvblocks.Scenario` a case describes.
+
+    Parameters
+    ----------
+    case : mapping
+        Parameter name -> value (see the module docstring). Unset fields keep the
+        Scenario defaults (Table 2 vehicle and gains, 300 s horizon), except the output
+        sampling ``dt``, which defaults to :data:`CAMPAIGN_DT`.
+
+    Returns
+    -------
+    Scenario
+        The scenario, validated by its own constructor.
+
+    Raises
+    ------
+    ParameterError
+        For an unknown name or an invalid value; the message names both.
+    """
+    scen: dict[str, Any] = {}
+    solver: dict[str, Any] = {}
+    groups: dict[str, dict[str, Any]] = {"vehicle": {}, "gains": {}}
+    scales: dict[str, dict[str, float]] = {"vehicle": {}, "gains": {}}
+    for raw, value in case.items():
+        name = _check_name(raw)
+        if name in META_PARAMS:
+            continue
+        if name in SCENARIO_PARAMS:
+            scen[name] = _fault_value(value) if name == "fault" else value
+        elif name.startswith("solver."):
+            solver[name.split(".", 1)[1]] = value
+        else:
+            parts = name.split(".")
+            if len(parts) == 3:
+                scales[parts[0]][parts[1]] = _scale_factor(name, value)
+            else:
+                groups[parts[0]][parts[1]] = value
+    bases = {"vehicle": paper_vehicle, "gains": paper_gains}
+    for group, make in bases.items():
+        if groups[group] or scales[group]:
+            scen[group] = _scaled(make(), groups[group], scales[group])
+    if solver:
+        scen["solver"] = SolverOptions(**solver)
+    if scen.get("fault") is None:
+        scen.pop("fault_time", None)  # a fault time means nothing without a fault
+    scen.setdefault("dt", CAMPAIGN_DT)
+    return Scenario(**scen)
+
+
+# ------------------------------------------------------------------------ case keys
+
+
+def _plain(value: Any, name: str) -> Any:
+    """A JSON-able copy of a case value: numbers, strings, None and lists of those."""
+    if value is None or isinstance(value, (bool, np.bool_, str)):
+        return value.item() if isinstance(value, np.bool_) else value
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        return float(value)
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [_plain(v, name) for v in np.asarray(value, dtype=object).tolist()]
+    raise ParameterError(
+        f"case value of {name} must be a number, a string, None or a sequence of those "
+        f"(it goes into the results table), got {type(value).__name__}"
+    )
+
+
+def _key_form(value: Any) -> Any:
+    """Numbers as floats (40 and 40.0 are one case), -0.0 as 0.0, lists recursively."""
+    if isinstance(value, list):
+        return [_key_form(v) for v in value]
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return float(value) + 0.0
+    return value
+
+
+def case_key(case: Mapping[str, Any]) -> str:
+    """A stable name of a case: a hash of its canonical description.
+
+    Parameters
+    ----------
+    case : mapping
+        A case as :func:`normalise_case` returns it (canonical names).
+
+    Returns
+    -------
+    str
+        16 hex digits of the SHA-256 of the case as canonical JSON (sorted names,
+        numbers as floats): the same on every machine, Python version and run, and
+        independent of the order of the names and of ``40`` versus ``40.0``.
+    """
+    canon = {str(k): _key_form(_plain(v, str(k))) for k, v in case.items()}
+    text = json.dumps(canon, sort_keys=True, separators=(",", ":"), allow_nan=True)
+    return hashlib.sha256(("auvblocks-case/1:" + text).encode()).hexdigest()[:16]
+
+
+def normalise_case(case: Mapping[str, Any], index: int | None = None) -> dict[str, Any]:
+    """A case with canonical names and values, checked by building its scenario.
+
+    Parameters
+    ----------
+    case : mapping
+        Parameter name -> value; ``__`` may stand for ``.`` in a name.
+    index : int, optional
+        Position of the case in its campaign, for the error message.
+
+    Returns
+    -------
+    dict
+        Dotted names; ``fault`` ``"none"`` for no fault (with ``fault_time`` 0.0);
+        values as given otherwise.
+
+    Raises
+    ------
+    ParameterError
+        An unknown name, a value the scenario refuses, or a value that cannot go
+        into the results table; the message names the case.
+    """
+    where = f"case {index}" if index is not None else "case"
+    if not isinstance(case, Mapping):
+        raise ParameterError(f"{where} must be a mapping of parameter names to values")
+    out = {_check_name(k): v for k, v in case.items()}
+    if "fault" in out:
+        out["fault"] = _fault_value(out["fault"]) or "none"
+        if out["fault"] == "none":
+            out["fault_time"] = 0.0
+    try:
+        for k, v in out.items():
+            _plain(v, k)
+        build_scenario(out)
+    except ParameterError as exc:
+        raise ParameterError(f"{where} {out}: {exc}") from exc
+    return out
+
+
+def check_cases(cases: Iterable[Mapping[str, Any]]) -> tuple[list[dict[str, Any]], list[str]]:
+    """Normalise every case and name it; refuse a case given twice.
+
+    Parameters
+    ----------
+    cases : iterable of mapping
+        The campaign, as from :func:`grid` or :func:`monte_carlo`, or hand-made.
+
+    Returns
+    -------
+    cases : list of dict
+        As :func:`normalise_case` returns them, in the order given.
+    keys : list of str
+        Their :func:`case_key`.
+
+    Raises
+    ------
+    ParameterError
+        An invalid case, or two cases with the same key (the same scenario twice).
+    """
+    out = [normalise_case(c, i) for i, c in enumerate(cases)]
+    keys = [case_key(c) for c in out]
+    first: dict[str, int] = {}
+    for i, k in enumerate(keys):
+        if k in first:
+            raise ParameterError(
+                f"cases {first[k]} and {i} are the same case ({out[i]}); a campaign runs "
+                "each case once (give Monte Carlo repeats a distinct 'sample')"
+            )
+        first[k] = i
+    return out, keys
+
+
+# ---------------------------------------------------------------- grid, Monte Carlo
+
+
+def _axis(name: str, values: Any) -> list:
+    if isinstance(values, str) or not isinstance(values, Iterable):
+        values = [values]
+    values = list(values)
+    if not values:
+        raise ParameterError(f"{name} must have at least one value, got an empty list")
+    return values
+
+
+def _refuse_above(count: int, max_cases: int, what: str) -> None:
+    if count > max_cases:
+        raise ParameterError(
+            f"{what} would make {count} cases, more than max_cases={max_cases}; pass a "
+            f"larger max_cases= to run a campaign that size on purpose"
+        )
+
+
+def grid(
+    params: Mapping[str, Any] | None = None, *, max_cases: int = MAX_CASES, **axes: Any
+) -> list[dict[str, Any]]:
+    """Every combination of the given parameter values (a full factorial design).
+
+    Parameters
+    ----------
+    params : mapping, optional
+        Parameter name -> value or sequence of values; use this for dotted names
+        (``{"vehicle.F_lim": [40, 50]}``).
+    max_cases : int
+        Ceiling on the product of the axis lengths (default :data:`MAX_CASES`).
+    **axes
+        The same as keywords; ``__`` stands for ``.`` (``vehicle__F_lim=[40, 50]``).
+        A string or scalar is a one-value axis.
+
+    Returns
+    -------
+    list of dict
+        The cases, in the order of ``itertools.product`` over the axes as given.
+        Cases without a fault ignore ``fault_time``, so duplicates are dropped.
+
+    Raises
+    ------
+    ParameterError
+        Unknown name, empty axis, more than ``max_cases`` combinations, or a
+        combination that is not a valid Scenario (e.g. ``fault_time >= duration``);
+        raised before anything runs.
+
+    Examples
+    --------
+    >>> cases = grid(fault=["aft", "surface"], fault_time=[25.0, 50.0],
+    ...              controller=["baseline", "proposed"])
+    >>> len(cases)
+    8
+    """
+    max_cases = _check_count(max_cases, "max_cases", 1)
+    merged = {**(params or {}), **axes}
+    names = [_check_name(k) for k in merged]
+    if len(set(names)) != len(names):
+        raise ParameterError(f"a parameter is given twice: {list(merged)}")
+    values = [_axis(n, v) for n, v in zip(names, merged.values(), strict=True)]
+    _refuse_above(math.prod(len(v) for v in values), max_cases, "grid")
+    cases, seen = [], set()
+    for combo in itertools.product(*values):
+        case = normalise_case(dict(zip(names, combo, strict=True)), len(cases))
+        key = case_key(case)
+        if key not in seen:
+            seen.add(key)
+            cases.append(case)
+    return cases
+
+
+def _scale_names(uncertain: Sequence[str]) -> list[str]:
+    if isinstance(uncertain, str):
+        uncertain = [uncertain]
+    names = []
+    for u in uncertain:
+        canon = _canonical(str(u))
+        parts = canon.split(".")
+        if len(parts) != 2 or parts[0] not in _SCALABLE or parts[1] not in _SCALABLE[parts[0]]:
+            raise ParameterError(
+                f"uncertain field {u!r} is not a numeric vehicle.<field> or gains.<field>; "
+                f"choose from {[f'{g}.{f}' for g, fs in _SCALABLE.items() for f in fs]}"
+            )
+        names.append(f"{canon}.scale")
+    if len(set(names)) != len(names):
+        raise ParameterError(f"an uncertain field is given twice: {list(uncertain)}")
+    return names
+
+
+def _check_spread(spread: Any) -> float:
+    try:
+        value = float(spread)
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(f"spread must be a real number in [0, 1), got {spread!r}") from exc
+    if not 0.0 <= value < 1.0:
+        raise ParameterError(f"spread must be in [0, 1), got {value}")
+    return value
+
+
+def monte_carlo(
+    n: int,
+    seed: int = 0,
+    *,
+    spread: float = 0.2,
+    uncertain: Sequence[str] = DEFAULT_UNCERTAIN,
+    params: Mapping[str, Any] | None = None,
+    max_cases: int = MAX_CASES,
+    **axes: Any,
+) -> list[dict[str, Any]]:
+    """Seeded random perturbations of the vehicle (and optionally gains), crossed with a grid.
+
+    Sample ``i`` multiplies each field in ``uncertain`` by its own factor drawn
+    uniformly from [1 - spread, 1 + spread] (one factor per field: a scaled M
+    stays symmetric positive definite). Every sample is run for every
+    combination of ``axes``, so the controllers are compared on the same
+    vehicles (a paired design).
+
+    Parameters
+    ----------
+    n : int
+        Number of samples (>= 0).
+    seed : int
+        Seed of ``numpy.random.default_rng``; the same seed gives the same cases.
+    spread : float
+        Half-width of the uniform factor distribution, 0 <= spread < 1 (0.2: +-20 %).
+    uncertain : sequence of str
+        Fields to perturb, as ``vehicle.<field>`` or ``gains.<field>``.
+    params : mapping, optional
+        Grid axes with dotted names, as for :func:`grid`.
+    max_cases : int
+        Ceiling on ``n`` times the number of grid combinations (default
+        :data:`MAX_CASES`); checked before anything is drawn.
+    **axes
+        Grid axes as keywords, as for :func:`grid`.
+
+    Returns
+    -------
+    list of dict
+        ``n * len(grid(...))`` cases, each with a ``sample`` number and a
+        ``<field>.scale`` factor for every uncertain field.
+
+    Raises
+    ------
+    ParameterError
+        A bad count, seed, spread or field, more than ``max_cases`` cases, or an
+        invalid grid; the message names the argument.
+    """
+    n = _check_count(n, "Monte Carlo count n", 0)
+    max_cases = _check_count(max_cases, "max_cases", 1)
+    _refuse_above(n, max_cases, f"monte_carlo(n={n})")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ParameterError(f"seed must be a non-negative integer, got {seed!r}")
+    spread = _check_spread(spread)
+    scale_names = _scale_names(uncertain)
+    base = grid(params, max_cases=max_cases, **axes)
+    _refuse_above(n * len(base), max_cases, f"monte_carlo(n={n}) x {len(base)} grid cases")
+    clash = [s for s in scale_names if any(s in c for c in base)]
+    if clash:
+        raise ParameterError(f"{clash} are both grid axes and uncertain fields")
+    rng = np.random.default_rng(int(seed))
+    factors = rng.uniform(1.0 - spread, 1.0 + spread, size=(n, len(scale_names)))
+    cases = []
+    for i in range(n):
+        draw = {s: float(f) for s, f in zip(scale_names, factors[i], strict=True)}
+        for case in base:
+            cases.append(normalise_case({"sample": i, **case, **draw}, len(cases)))
+    return cases
+
+
+# ---------------------------------------------------------------------------- ranges
+
+
+def _number(text: str, spec: str, name: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise ParameterError(
+            f"{name} {spec!r}: {text!r} is not a number (expected start:stop:step, "
+            f"a,b,c or one number)"
+        ) from None
+    if not math.isfinite(v):
+        raise ParameterError(f"{name} {spec!r}: {text!r} is not finite")
+    return v
+
+
+def parse_range(spec: str, name: str = "value") -> list[float]:
+    """Parse ``start:stop:step`` (stop included), ``a,b,c`` or a single number.
+
+    Parameters
+    ----------
+    spec : str
+        ``"10:150:10"`` -> 10, 20, ..., 150; ``"25,50"`` -> 25, 50; ``"40"`` -> 40.
+    name : str
+        The option being parsed, for error messages.
+
+    Returns
+    -------
+    list of float
+        The values, in order.
+
+    Raises
+    ------
+    ParameterError
+        Not numbers, a step <= 0, stop < start, or more than 10 000 values.
+    """
+    text = str(spec).strip()
+    if ":" in text:
+        parts = text.split(":")
+        if len(parts) != 3:
+            raise ParameterError(
+                f"{name} {spec!r}: a range is start:stop:step (three numbers), got "
+                f"{len(parts)} part(s)"
+            )
+        start, stop, step = (_number(p, spec, name) for p in parts)
+        if step <= 0:
+            raise ParameterError(f"{name} {spec!r}: step must be > 0, got {step}")
+        if stop < start:
+            raise ParameterError(f"{name} {spec!r}: stop {stop} is before start {start}")
+        count = int(math.floor((stop - start) / step + 1e-9)) + 1
+        if count > 10_000:
+            raise ParameterError(f"{name} {spec!r}: {count} values (more than 10 000)")
+        return [float(round(start + k * step, 12)) for k in range(count)]
+    if not text:
+        raise ParameterError(f"{name}: empty value")
+    return [_number(p, spec, name) for p in text.split(",")]

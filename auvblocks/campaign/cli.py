@@ -1,0 +1,268 @@
+"""``auvblocks sweep``: fault campaigns and Monte Carlo studies from the command line.
+
+``auvblocks sweep [case options] --out DIR`` starts a campaign in DIR (refused if DIR
+already holds one); ``auvblocks sweep --resume DIR`` continues it, with the cases
+recorded in ``DIR/campaign.json`` (case options are refused then; execution options
+such as ``--workers``, ``--dask`` and ``--case-timeout`` may change). The folder is
+checked -- created and written to -- before anything runs; a bad option or folder is
+one line on stderr and exit code 2, an interrupted campaign exit code 130 with its
+finished rows kept.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import signal
+import sys
+from pathlib import Path
+from typing import Any
+
+from ..exceptions import AuvblocksError, ParameterError
+from .cases import DEFAULT_UNCERTAIN, MAX_CASES, _check_name, grid, monte_carlo, parse_range
+from .execution import dask_executor, sweep
+from .output import JOURNAL, prepare_out, read_manifest, summary_figure
+
+__all__ = ["add_arguments", "cases_from_args", "run"]
+
+#: Options that describe the cases (refused with --resume, which reads them from DIR).
+CASE_OPTIONS = (
+    "fault",
+    "fault_time",
+    "controller",
+    "duration",
+    "actuator_model",
+    "param",
+    "monte_carlo",
+    "seed",
+    "spread",
+    "uncertain",
+    "max_cases",
+)
+
+
+def _add_case_options(parser: argparse.ArgumentParser) -> None:
+    add = parser.add_argument
+    add(
+        "--fault",
+        action="append",
+        choices=["aft", "surface", "none"],
+        help="fault type (repeatable; default aft and surface)",
+    )
+    add(
+        "--fault-time",
+        action="append",
+        metavar="SPEC",
+        help="fault onset [s]: start:stop:step (stop included), a,b or one number "
+        "(repeatable; default 25,50)",
+    )
+    add(
+        "--controller",
+        action="append",
+        choices=["baseline", "proposed"],
+        help="controller (repeatable; default both)",
+    )
+    add("--duration", type=float, help="horizon [s] (300)")
+    add(
+        "--actuator-model",
+        choices=["filter_then_saturate", "saturate_then_filter"],
+        help="actuator reading (filter_then_saturate)",
+    )
+    add(
+        "--param",
+        action="append",
+        metavar="NAME=SPEC",
+        help="another grid axis, e.g. vehicle.F_lim=40:60:10 or solver.method=Radau,LSODA "
+        "(repeatable)",
+    )
+    add(
+        "--monte-carlo",
+        type=int,
+        metavar="N",
+        help="N seeded samples of +-spread uncertainty, crossed with the grid",
+    )
+    add("--seed", type=int, help="Monte Carlo seed (0)")
+    add("--spread", type=float, help="Monte Carlo half-width (0.2)")
+    add(
+        "--uncertain",
+        action="append",
+        metavar="FIELD",
+        help=f"field to perturb (repeatable; default {' '.join(DEFAULT_UNCERTAIN)})",
+    )
+    add(
+        "--max-cases",
+        type=int,
+        metavar="N",
+        help=f"refuse a campaign of more than N cases ({MAX_CASES})",
+    )
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the options of ``auvblocks sweep`` to a parser.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The sub-command's parser.
+    """
+    _add_case_options(parser)
+    add = parser.add_argument
+    add("--dask", metavar="ADDRESS", help="run on this Dask scheduler")
+    add("--workers", type=int, help="local processes (default: all cores)")
+    add("--chunksize", type=int, help="cases per task")
+    add(
+        "--case-timeout",
+        type=float,
+        metavar="SECONDS",
+        help="wall-time budget per case; a case past it is a 'timeout' row",
+    )
+    add("--no-progress", action="store_true", help="no progress bar")
+    where = parser.add_mutually_exclusive_group(required=True)
+    where.add_argument(
+        "--out",
+        metavar="DIR",
+        help=f"start a campaign in DIR: DIR/{JOURNAL} (row by row), DIR/results.csv, "
+        "DIR/results.parquet, DIR/summary.png",
+    )
+    where.add_argument(
+        "--resume",
+        metavar="DIR",
+        help="continue the campaign in DIR: run only the cases without a row",
+    )
+
+
+def _param_axis(text: str) -> tuple[str, list]:
+    if "=" not in text:
+        raise ParameterError(f"--param {text!r}: expected NAME=SPEC")
+    name, spec = text.split("=", 1)
+    name = _check_name(name.strip())
+    try:
+        return name, parse_range(spec, f"--param {name}")
+    except ParameterError:
+        if ":" in spec or not spec.strip():
+            raise
+        return name, [s.strip() for s in spec.split(",")]  # strings: methods, models
+
+
+def cases_from_args(args: argparse.Namespace) -> list[dict[str, Any]]:
+    """The cases that ``auvblocks sweep`` options describe.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed options (see :func:`add_arguments`).
+
+    Returns
+    -------
+    list of dict
+        The checked cases.
+
+    Raises
+    ------
+    ParameterError
+        A malformed or invalid option; the message names it.
+    """
+    times: list[float] = []
+    for spec in args.fault_time or ["25,50"]:
+        times += parse_range(spec, "--fault-time")
+    axes: dict[str, Any] = {
+        "controller": args.controller or ["baseline", "proposed"],
+        "fault": args.fault or ["aft", "surface"],
+        "fault_time": sorted(set(times)),
+        "duration": 300.0 if args.duration is None else args.duration,
+        "actuator_model": args.actuator_model or "filter_then_saturate",
+    }
+    for text in args.param or []:
+        name, values = _param_axis(text)
+        if name in axes and name not in ("duration", "actuator_model"):
+            raise ParameterError(f"--param {name} duplicates a dedicated option")
+        axes[name] = values
+    limit = MAX_CASES if args.max_cases is None else args.max_cases
+    if args.monte_carlo is None:
+        return grid(axes, max_cases=limit)
+    return monte_carlo(
+        args.monte_carlo,
+        0 if args.seed is None else args.seed,
+        spread=0.2 if args.spread is None else args.spread,
+        uncertain=args.uncertain or DEFAULT_UNCERTAIN,
+        params=axes,
+        max_cases=limit,
+    )
+
+
+def _interrupt(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
+def _campaign(args: argparse.Namespace, folder: Path) -> Any:
+    """The cases (from the options or the folder), then the run; returns the table."""
+    if args.resume:
+        given = [f"--{o.replace('_', '-')}" for o in CASE_OPTIONS if getattr(args, o) is not None]
+        if given:
+            raise ParameterError(
+                f"--resume reads the cases from {folder}/campaign.json; drop {', '.join(given)}"
+            )
+        cases = read_manifest(folder)
+    else:
+        cases = cases_from_args(args)
+    client, executor = dask_executor(args.dask) if args.dask else (None, None)
+    try:
+        return sweep(
+            cases,
+            executor,
+            progress=not args.no_progress,
+            chunksize=args.chunksize,
+            max_workers=args.workers,
+            out=folder,
+            resume=bool(args.resume),
+            timeout=args.case_timeout,
+        )
+    finally:
+        if client is not None:
+            client.close()
+
+
+def run(args: argparse.Namespace) -> int:
+    """Body of ``auvblocks sweep``: check the folder and the options, run, save, plot.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed options (see :func:`add_arguments`).
+
+    Returns
+    -------
+    int
+        0 when the campaign completed, 130 when it was interrupted (its finished rows
+        stay in the folder). A bad option or folder raises an ``AuvblocksError``,
+        which ``auvblocks`` prints as one line with exit code 2.
+    """
+    path = Path(args.resume or args.out)
+    existed = path.exists()
+    folder = prepare_out(path, "--resume" if args.resume else "--out")
+    previous = signal.signal(signal.SIGTERM, _interrupt)
+    try:
+        df = _campaign(args, folder)
+    except AuvblocksError:
+        if not existed:  # refused before anything ran: leave no empty folder behind
+            with contextlib.suppress(OSError):
+                folder.rmdir()
+        raise
+    except KeyboardInterrupt:
+        print(
+            f"auvblocks sweep: interrupted; the finished cases are in {folder / JOURNAL}; "
+            f"continue with: auvblocks sweep --resume {folder}",
+            file=sys.stderr,
+        )
+        return 130
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    fig_path = folder / "summary.png"
+    summary_figure(df, fig_path)
+    counts = df["status"].value_counts()
+    print(
+        f"{len(df)} cases ({counts.get('error', 0)} failed, {counts.get('timeout', 0)} timed "
+        f"out) in {df['wall_time_s'].sum():.1f} s of worker time; wrote {folder / JOURNAL}, "
+        f"{folder / 'results.csv'}, {folder / 'results.parquet'}, {fig_path}"
+    )
+    return 0

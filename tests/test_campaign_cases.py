@@ -1,0 +1,178 @@
+"""Campaign cases: names, keys, grids, seeded Monte Carlo, ranges, ceilings, bad input."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from auvblocks.campaign import cases as cs
+from auvblocks.exceptions import ParameterError
+from auvblocks.model.params import paper_gains, paper_vehicle
+
+# ---------------------------------------------------------------- construction
+
+
+def test_grid_is_the_full_product_in_order():
+    cases = cs.grid(
+        fault=["aft", "surface"], fault_time=[25.0, 50.0], controller=["baseline", "proposed"]
+    )
+    assert len(cases) == 8
+    assert cases[0] == {"fault": "aft", "fault_time": 25.0, "controller": "baseline"}
+    assert cases[-1] == {"fault": "surface", "fault_time": 50.0, "controller": "proposed"}
+
+
+def test_grid_without_fault_drops_the_fault_time_axis():
+    cases = cs.grid(fault=["none", "aft"], fault_time=[10.0, 20.0], duration=30.0)
+    assert [c["fault"] for c in cases] == ["none", "aft", "aft"]
+
+
+def test_grid_accepts_dotted_and_double_underscore_names():
+    a = cs.grid({"vehicle.F_lim": [40.0, 60.0]}, controller="baseline")
+    b = cs.grid(vehicle__F_lim=[40.0, 60.0], controller="baseline")
+    assert a == b
+    assert cs.build_scenario(a[1]).vehicle.F_lim == 60.0
+
+
+def test_scale_factors_multiply_the_table_2_values():
+    sc = cs.build_scenario(
+        {"vehicle.M.scale": 1.1, "gains.Kp.scale": 0.5, "vehicle.thruster_tf.scale": 2.0}
+    )
+    np.testing.assert_allclose(sc.vehicle.M, 1.1 * paper_vehicle().M)
+    np.testing.assert_allclose(sc.gains.Kp, 0.5 * paper_gains().Kp)
+    assert sc.vehicle.thruster_tf == pytest.approx((0.6, 0.025))
+
+
+def test_solver_options_and_every_scenario_param_are_parameters():
+    sc = cs.build_scenario({"solver.method": "Radau", "solver.rtol": 1e-4})
+    assert (sc.solver.method, sc.solver.rtol) == ("Radau", 1e-4)
+    assert set(cs.SCENARIO_PARAMS) <= set(cs.parameter_names())
+
+
+def test_campaign_sampling_default_and_override():
+    """Campaign cases sample outputs every CAMPAIGN_DT unless the case says otherwise."""
+    assert cs.build_scenario({"controller": "baseline"}).dt == cs.CAMPAIGN_DT
+    assert cs.build_scenario({"controller": "baseline", "dt": 0.05}).dt == 0.05
+
+
+def test_monte_carlo_is_seeded_paired_and_bounded():
+    kw = dict(controller=["baseline", "proposed"], fault="aft", fault_time=50.0)
+    a, b, c = cs.monte_carlo(5, 3, **kw), cs.monte_carlo(5, 3, **kw), cs.monte_carlo(5, 4, **kw)
+    assert a == b and a != c
+    assert len(a) == 10
+    # both controllers see the same vehicle in each sample
+    assert a[0]["vehicle.M.scale"] == a[1]["vehicle.M.scale"]
+    factors = np.array([[v for k, v in case.items() if k.endswith(".scale")] for case in a])
+    assert factors.shape == (10, len(cs.DEFAULT_UNCERTAIN))
+    assert np.all((factors >= 0.8) & (factors <= 1.2))
+
+
+def test_monte_carlo_zero_samples_is_an_empty_campaign():
+    assert cs.monte_carlo(0) == []
+
+
+@pytest.mark.parametrize(
+    "spec, expected",
+    [
+        ("10:150:10", [10.0 * k for k in range(1, 16)]),
+        ("25,50", [25.0, 50.0]),
+        ("40", [40.0]),
+        ("0.1:0.3:0.1", [0.1, 0.2, 0.3]),
+    ],
+)
+def test_parse_range(spec, expected):
+    assert cs.parse_range(spec) == pytest.approx(expected)
+
+
+# --------------------------------------------------------------------- case keys
+
+
+def test_case_key_is_a_stable_hash_of_the_description():
+    case = {"controller": "baseline", "fault": "aft", "fault_time": 40.0, "sample": 3}
+    key = cs.case_key(case)
+    assert len(key) == 16 and int(key, 16) >= 0
+    assert key == "5b2417a66de18480"  # the same on every machine and run
+    reordered = dict(reversed(list(case.items())))
+    assert cs.case_key(reordered) == key
+    assert cs.case_key({**case, "fault_time": 40}) == key
+    assert cs.case_key({**case, "fault_time": 40.5}) != key
+    assert cs.case_key({"vehicle.thruster_tf": (0.3, 0.0125)}) == cs.case_key(
+        {"vehicle.thruster_tf": np.array([0.3, 0.0125])}
+    )
+
+
+def test_a_case_given_twice_is_refused():
+    case = {"controller": "baseline", "fault": "aft", "fault_time": 8.0, "duration": 20.0}
+    with pytest.raises(ParameterError, match="cases 0 and 1 are the same case"):
+        cs.check_cases([case, dict(case)])
+
+
+# ------------------------------------------------------------------ bad input
+
+
+@pytest.mark.parametrize(
+    "spec, match",
+    [
+        ("10:150", "three numbers"),
+        ("10:150:0", "step must be > 0"),
+        ("150:10:10", "before start"),
+        ("10:abc:10", "'abc' is not a number"),
+        ("", "empty"),
+    ],
+)
+def test_malformed_range_is_refused(spec, match):
+    with pytest.raises(ParameterError, match=match):
+        cs.parse_range(spec, "--fault-time")
+
+
+@pytest.mark.parametrize(
+    "call, match",
+    [
+        (lambda: cs.grid(fault_tme=[1.0]), "unknown parameter 'fault_tme'.*fault_time"),
+        (lambda: cs.grid({"vehicle.Flim": [1.0]}), "unknown parameter 'vehicle.Flim'"),
+        (lambda: cs.grid(fault="aft", fault_time=400.0), "fault_time must be before"),
+        (lambda: cs.grid(controller=[]), "at least one value"),
+        (lambda: cs.grid({"vehicle.F_lim": [-1.0]}), "Vehicle.F_lim must be > 0"),
+        (lambda: cs.grid(controller=[object()]), "case value of controller"),
+        (lambda: cs.monte_carlo(-1), "n must be >= 0, got -1"),
+        (lambda: cs.monte_carlo(2.5), "must be an integer"),
+        (lambda: cs.monte_carlo(2, spread=1.5), "spread must be in"),
+        (lambda: cs.monte_carlo(2, uncertain=["vehicle.Mass"]), "'vehicle.Mass'"),
+        (lambda: cs.normalise_case({"controler": "baseline"}), "unknown parameter 'controler'"),
+    ],
+)
+def test_bad_input_is_refused_before_any_work(call, match):
+    with pytest.raises(ParameterError, match=match):
+        call()
+
+
+# ---------------------------------------------------------------------- ceilings
+
+
+@pytest.mark.parametrize(
+    "call, match",
+    [
+        (lambda: cs.monte_carlo(10**7), r"monte_carlo\(n=10000000\) would make 10000000 cases"),
+        (
+            lambda: cs.monte_carlo(60_000, controller=["baseline", "proposed"]),
+            r"120000 cases, more than max_cases=100000",
+        ),
+        (
+            lambda: cs.grid(fault_time=list(range(1, 1001)), duration=list(range(1001, 1201))),
+            r"grid would make 200000 cases, more than max_cases=100000",
+        ),
+        (lambda: cs.grid(controller="baseline", max_cases=0), "max_cases must be >= 1"),
+        (lambda: cs.monte_carlo(3, max_cases=2), "max_cases=2"),
+    ],
+)
+def test_case_counts_above_the_ceiling_are_refused_at_once(call, match):
+    start = time.perf_counter()
+    with pytest.raises(ParameterError, match=match):
+        call()
+    assert time.perf_counter() - start < 1.0  # refused before building anything
+
+
+def test_the_ceiling_can_be_raised_on_purpose():
+    assert len(cs.monte_carlo(3, max_cases=3)) == 3
+    assert len(cs.grid(fault_time=[10.0, 20.0], fault="aft", max_cases=2)) == 2
