@@ -27,7 +27,7 @@ COMMANDS = {
         "auvblocks.report.margins_cli",
         "linear margin report at hover and flight operating points",
     ),
-    "sweep": ("auvblocks.campaign.sweep", "fault campaigns and Monte Carlo on an Executor"),
+    "sweep": ("auvblocks.campaign.cli", "fault campaigns and Monte Carlo on an Executor"),
 }
 
 #: The top-level help's description (plain text: argparse prints it as is).
