@@ -176,3 +176,33 @@ def test_case_counts_above_the_ceiling_are_refused_at_once(call, match):
 def test_the_ceiling_can_be_raised_on_purpose():
     assert len(cs.monte_carlo(3, max_cases=3)) == 3
     assert len(cs.grid(fault_time=[10.0, 20.0], fault="aft", max_cases=2)) == 2
+
+
+def test_perturbed_vehicles_change_the_plant_only_unless_asked():
+    """Issue 8: the Monte Carlo perturbs the plant; the controller keeps the Table 2 model."""
+    from auvblocks.campaign.cases import build_scenario
+    from auvblocks.model.params import paper_vehicle
+
+    nominal = paper_vehicle()
+    sc = build_scenario({"controller": "baseline", "vehicle.F_lim.scale": 1.1})
+    assert sc.plant_vehicle.F_lim == pytest.approx(1.1 * nominal.F_lim)
+    assert sc.controller_vehicle.F_lim == nominal.F_lim
+    same = build_scenario(
+        {"controller": "baseline", "vehicle.F_lim.scale": 1.1, "model_vehicle": "same"}
+    )
+    assert same.controller_vehicle.F_lim == pytest.approx(1.1 * nominal.F_lim)
+
+
+def test_fault_specs_and_detection_in_cases():
+    from auvblocks.campaign.cases import build_scenario
+    from auvblocks.faults import Loss, Stuck
+
+    sc = build_scenario(
+        {
+            "controller": "proposed",
+            "faults": "loss:aft:0.5@40; stuck:surface@60",
+            "detector.delay": 0.5,
+        }
+    )
+    assert sc.all_faults == (Loss("aft", at=40.0, effectiveness=0.5), Stuck("surface", at=60.0))
+    assert sc.detector.delay == 0.5

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import gc
 import os
 import signal
 import subprocess
@@ -232,28 +231,3 @@ def test_a_killed_campaign_resumed_gives_the_same_rows(tmp_path):
 def test_resume_needs_a_folder():
     with pytest.raises(ParameterError, match="resume=True needs out="):
         sweep(KILL_CASES[:1], resume=True, progress=False)
-
-
-def test_the_lsoda_leak_is_plugged():
-    import sys as _sys
-
-    import scipy.integrate
-
-    from auvblocks.campaign._lsoda import plug_lsoda_leak
-
-    plug_lsoda_leak()
-    work = []
-    orig = scipy.integrate._ode.lsoda.reset
-
-    def spy(self, n, has_jac):
-        orig(self, n, has_jac)
-        work.append(self.rwork)
-
-    scipy.integrate._ode.lsoda.reset = spy
-    try:
-        scipy.integrate.solve_ivp(lambda t, y: -y, (0.0, 1.0), np.ones(24), method="LSODA")
-    finally:
-        scipy.integrate._ode.lsoda.reset = orig
-    gc.collect()
-    refs = _sys.getrefcount(work[0])  # (outside the assert: pytest's rewriting holds one)
-    assert refs == 2  # the list and getrefcount's argument only: nothing leaked

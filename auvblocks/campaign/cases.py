@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from ..blocks.faults import Detector, parse_fault
 from ..exceptions import ParameterError
 from ..model.params import Gains, Vehicle, paper_gains, paper_vehicle
 from ..sim.simulate import Scenario, SolverOptions
@@ -42,6 +43,7 @@ __all__ = [
     "DEFAULT_UNCERTAIN",
     "MAX_CASES",
     "SCENARIO_PARAMS",
+    "FAULT_PARAMS",
     "build_scenario",
     "case_key",
     "check_cases",
@@ -64,7 +66,16 @@ SCENARIO_PARAMS: tuple[str, ...] = (
     "coriolis",
     "restoring",
     "dt",
+    "speed",
+    "surface_authority",
 )
+#: Fault and detection parameters: ``faults`` (fault specs such as ``"loss:aft:0.5@40"``,
+#: several joined by ``;``, see :data:`auvblocks.faults.FAULT_SPEC_SYNTAX`), the
+#: detector's ``detector.delay`` [s] and ``detector.threshold``, and ``model_vehicle``:
+#: ``"nominal"`` (the default: a perturbed ``vehicle.*`` changes the plant only, the
+#: controller keeps the Table 2 model) or ``"same"`` (the controller's model is
+#: perturbed with the plant).
+FAULT_PARAMS = ("faults", "detector.delay", "detector.threshold", "model_vehicle")
 #: Solver options, as ``solver.<field>``.
 SOLVER_PARAMS = tuple(f"solver.{f.name}" for f in dataclasses.fields(SolverOptions))
 #: Columns carried through unchanged.
@@ -125,7 +136,7 @@ def parameter_names() -> tuple[str, ...]:
         Scenario fields, solver options, ``sample``, ``vehicle.<field>``,
         ``gains.<field>`` and their ``.scale`` forms.
     """
-    names = list(SCENARIO_PARAMS) + list(SOLVER_PARAMS) + list(META_PARAMS)
+    names = list(SCENARIO_PARAMS) + list(FAULT_PARAMS) + list(SOLVER_PARAMS) + list(META_PARAMS)
     for group, fields in _FIELDS.items():
         names += [f"{group}.{f}" for f in fields]
         names += [f"{group}.{f}.scale" for f in _SCALABLE[group]]
@@ -160,6 +171,12 @@ def _check_count(value: Any, name: str, minimum: int) -> int:
 
 
 # ----------------------------------------------------------------------- scenarios
+
+
+def _fault_specs(value: Any) -> tuple:
+    """Faults from a spec string (several joined by ``;``) or a list of specs."""
+    specs = value.split(";") if isinstance(value, str) else list(value)
+    return tuple(parse_fault(s.strip()) for s in specs if str(s).strip())
 
 
 def _fault_value(v: Any) -> Any:
@@ -210,6 +227,8 @@ def build_scenario(case: Mapping[str, Any]) -> Scenario:
     """
     scen: dict[str, Any] = {}
     solver: dict[str, Any] = {}
+    detector: dict[str, Any] = {}
+    model = "nominal"
     groups: dict[str, dict[str, Any]] = {"vehicle": {}, "gains": {}}
     scales: dict[str, dict[str, float]] = {"vehicle": {}, "gains": {}}
     for raw, value in case.items():
@@ -218,6 +237,14 @@ def build_scenario(case: Mapping[str, Any]) -> Scenario:
             continue
         if name in SCENARIO_PARAMS:
             scen[name] = _fault_value(value) if name == "fault" else value
+        elif name == "faults":
+            scen["faults"] = _fault_specs(value)
+        elif name.startswith("detector."):
+            detector[name.split(".", 1)[1]] = value
+        elif name == "model_vehicle":
+            if value not in ("nominal", "same"):
+                raise ParameterError(f"model_vehicle must be 'nominal' or 'same', got {value!r}")
+            model = value
         elif name.startswith("solver."):
             solver[name.split(".", 1)[1]] = value
         else:
@@ -230,6 +257,10 @@ def build_scenario(case: Mapping[str, Any]) -> Scenario:
     for group, make in bases.items():
         if groups[group] or scales[group]:
             scen[group] = _scaled(make(), groups[group], scales[group])
+    if "vehicle" in scen and model == "nominal":
+        scen["model_vehicle"] = paper_vehicle()  # plant/model mismatch: the plant varies
+    if detector:
+        scen["detector"] = Detector(**detector)
     if solver:
         scen["solver"] = SolverOptions(**solver)
     if scen.get("fault") is None:

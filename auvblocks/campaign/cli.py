@@ -18,7 +18,10 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from ..blocks.allocation import LOOP_METHODS
+from ..blocks.faults import FAULT_SPEC_SYNTAX, parse_fault
 from ..exceptions import AuvblocksError, ParameterError
+from ..model.signals import ACTUATOR_BY_NAME
 from .cases import DEFAULT_UNCERTAIN, MAX_CASES, _check_name, grid, monte_carlo, parse_range
 from .execution import dask_executor, sweep
 from .output import JOURNAL, prepare_out, read_manifest, summary_figure
@@ -38,6 +41,8 @@ CASE_OPTIONS = (
     "spread",
     "uncertain",
     "max_cases",
+    "detection_delay",
+    "allocation",
 )
 
 
@@ -46,8 +51,22 @@ def _add_case_options(parser: argparse.ArgumentParser) -> None:
     add(
         "--fault",
         action="append",
-        choices=["aft", "surface", "none"],
-        help="fault type (repeatable; default aft and surface)",
+        metavar="FAULT",
+        help="a total loss at --fault-time (none, front, aft, surface) or a fault spec "
+        "KIND:ACTUATOR[:VALUE]@WHEN such as loss:aft:0.5@40 or stuck:surface@33 "
+        "(repeatable; default aft and surface)",
+    )
+    add(
+        "--detection-delay",
+        action="append",
+        metavar="SPEC",
+        help="the detector's delay [s]: start:stop:step, a,b or one number (repeatable)",
+    )
+    add(
+        "--allocation",
+        action="append",
+        choices=sorted(LOOP_METHODS),
+        help="allocation method (repeatable; default: the paper's pairing)",
     )
     add(
         "--fault-time",
@@ -144,6 +163,23 @@ def _param_axis(text: str) -> tuple[str, list]:
         return name, [s.strip() for s in spec.split(",")]  # strings: methods, models
 
 
+def _split_faults(values: list[str]) -> tuple[list[str], list[str]]:
+    """--fault values: actuator names (total losses at --fault-time) and fault specs."""
+    names, specs = [], []
+    for v in values:
+        if "@" in v or ":" in v:
+            parse_fault(v)  # checked now: the message names the bad part
+            specs.append(v)
+        elif v in ("none", *ACTUATOR_BY_NAME):
+            names.append(v)
+        else:
+            raise ParameterError(
+                f"--fault {v!r}: expected none, front, aft, surface or a fault spec "
+                f"({FAULT_SPEC_SYNTAX})"
+            )
+    return names, specs
+
+
 def cases_from_args(args: argparse.Namespace) -> list[dict[str, Any]]:
     """The cases that ``auvblocks sweep`` options describe.
 
@@ -165,21 +201,40 @@ def cases_from_args(args: argparse.Namespace) -> list[dict[str, Any]]:
     times: list[float] = []
     for spec in args.fault_time or ["25,50"]:
         times += parse_range(spec, "--fault-time")
+    names, specs = _split_faults(args.fault or ["aft", "surface"])
     axes: dict[str, Any] = {
         "controller": args.controller or ["baseline", "proposed"],
-        "fault": args.fault or ["aft", "surface"],
+        "fault": names,
         "fault_time": sorted(set(times)),
         "duration": 300.0 if args.duration is None else args.duration,
         "actuator_model": args.actuator_model or "filter_then_saturate",
     }
+    if args.detection_delay:
+        delays: list[float] = []
+        for spec in args.detection_delay:
+            delays += parse_range(spec, "--detection-delay")
+        axes["detector.delay"] = sorted(set(delays))
+    if args.allocation:
+        axes["allocation"] = list(args.allocation)
     for text in args.param or []:
         name, values = _param_axis(text)
         if name in axes and name not in ("duration", "actuator_model"):
             raise ParameterError(f"--param {name} duplicates a dedicated option")
         axes[name] = values
     limit = MAX_CASES if args.max_cases is None else args.max_cases
+    # total losses by name (crossed with --fault-time) and fault specs are alternatives
+    variants = []
+    if names:
+        variants.append(axes)
+    if specs:
+        spec_axes = {k: v for k, v in axes.items() if k not in ("fault", "fault_time")}
+        variants.append({**spec_axes, "faults": specs})
     if args.monte_carlo is None:
-        return grid(axes, max_cases=limit)
+        return [c for a in variants for c in grid(a, max_cases=limit)]
+    return [c for a in variants for c in _monte_carlo_of(a, args, limit)]
+
+
+def _monte_carlo_of(axes: dict[str, Any], args: argparse.Namespace, limit: int) -> list:
     return monte_carlo(
         args.monte_carlo,
         0 if args.seed is None else args.seed,

@@ -37,9 +37,10 @@ Local workers start as forks of a forkserver that has imported this module once 
 new pool costs milliseconds, not seconds of imports), and each exits as soon as its
 pool is closed or the campaign's process dies, however it dies (a "lifeline" pipe
 whose only writer is the campaign's process), so a killed campaign leaves no worker
-running. Workers return metric rows only, never responses, and scipy's LSODA leak is
-plugged in every process that runs a case (:mod:`._lsoda`), so worker memory stays
-flat however long the campaign.
+running. Workers return metric rows only, never responses. (Worker memory: scipy
+1.17's LSODA keeps its work arrays alive after every ``solve_ivp`` call, about 6.6 kB
+each for this loop, which was the whole per-case growth measured; the default solver,
+the compiled radau5, does not use it.)
 """
 
 from __future__ import annotations
@@ -65,7 +66,6 @@ import numpy as np
 from ..exceptions import MissingExtraError, ParameterError, SimulationError
 from ..sim.metrics import paper_metrics
 from ..sim.simulate import simulate
-from ._lsoda import plug_lsoda_leak
 from .cases import _plain, build_scenario, check_cases
 from .output import (
     METRIC_COLUMNS,
@@ -180,11 +180,14 @@ def run_case(case: Mapping[str, Any]) -> dict[str, Any]:
         ``cpu_time_s`` (CPU time of the worker process for this case), ``worker_pid``
         and ``worker_rss_mb`` (peak RSS of the worker process so far).
     """
-    plug_lsoda_leak()
     start, cpu = time.perf_counter(), time.process_time()
     try:
         resp = simulate(build_scenario(case))
-        metrics = paper_metrics(resp).as_dict()
+        metrics = {
+            **paper_metrics(resp).as_dict(),
+            **resp.saturation.as_dict(),
+            **{k: v for k, v in resp.detection.as_dict().items() if k != "fault_time"},
+        }
         problem, nfev = _non_finite(resp, metrics), int(resp.nfev)
         del resp
         if problem:
@@ -333,7 +336,6 @@ def _init_local_worker(notes: Any, lifeline: Any) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     _NOTES = notes
     threading.Thread(target=_exit_when_cut, args=(lifeline,), daemon=True).start()
-    plug_lsoda_leak()
 
 
 def _note(kind: str, index: int) -> None:

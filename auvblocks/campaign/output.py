@@ -32,7 +32,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ..exceptions import AuvblocksError, MissingExtraError
-from ..sim.metrics import PaperMetrics
+from ..sim.metrics import DetectionMetrics, PaperMetrics
 
 if TYPE_CHECKING:  # pandas and matplotlib are imported when used
     import pandas as pd
@@ -56,7 +56,21 @@ __all__ = [
 ]
 
 #: Metric columns of the results, in order (from :class:`~auvblocks.PaperMetrics`).
-METRIC_COLUMNS = tuple(f.name for f in dataclasses.fields(PaperMetrics))
+METRIC_COLUMNS = (
+    tuple(f.name for f in dataclasses.fields(PaperMetrics))
+    + tuple(
+        f"{metric}_{actuator}"
+        for metric in (
+            "time_saturated_s",
+            "excess_integral",
+            "peak_command_ratio",
+            "control_energy",
+        )
+        for actuator in ("front", "aft", "surface")
+    )
+    + ("windup",)
+    + tuple(f.name for f in dataclasses.fields(DetectionMetrics) if f.name != "fault_time")
+)
 #: Run bookkeeping columns of the results, in order.
 RUN_COLUMNS = (
     "status",
