@@ -50,8 +50,7 @@ import auvblocks
 #: argument-checking vocabulary every layer shares, so it is held to the same standard.
 #: ``faults``, ``allocation`` and ``plotting`` are facades: they define nothing and re-export names
 #: checked where they are defined (see :func:`_checked_facade`).
-#: Goal: all layers (``ALL_LAYERS``); extend this tuple as each layer passes.
-#: Not yet: ``campaign`` (being rewritten; add it when the rewrite lands).
+#: Every layer (a test below keeps this equal to ``ALL_LAYERS``).
 LAYERS_CHECKED: tuple[str, ...] = (
     "model",
     "exceptions",
@@ -64,6 +63,7 @@ LAYERS_CHECKED: tuple[str, ...] = (
     "faults",
     "allocation",
     "plotting",
+    "campaign",
 )
 
 ALL_LAYERS = tuple(sorted(info.name for info in pkgutil.iter_modules(auvblocks.__path__)))
@@ -312,3 +312,8 @@ def test_something_is_checked_in_every_checked_layer():
     layers = {qualname.split(".")[1] for qualname in IDS if qualname.count(".") >= 2}
     layers |= {layer for layer in set(_layers()) - layers if _checked_facade(layer)}
     assert set(_layers()) <= layers, sorted(set(_layers()) - layers)
+
+
+def test_every_layer_is_checked():
+    """A new module or layer of the package is checked too, not skipped silently."""
+    assert set(LAYERS_CHECKED) == set(ALL_LAYERS)
