@@ -7,7 +7,10 @@ whose message names the argument, shows the value received and says what was exp
 from __future__ import annotations
 
 import math
+import os
+import tempfile
 from collections.abc import Collection
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -15,7 +18,7 @@ from numpy.typing import NDArray
 
 from .exceptions import ParameterError
 
-__all__ = ["choice", "real", "real_array", "shown"]
+__all__ = ["choice", "real", "real_array", "shown", "writable_folder"]
 
 
 def shown(value: object, width: int = 80) -> str:
@@ -57,12 +60,17 @@ def choice(value: Any, name: str, options: Collection[Any]) -> Any:
     Raises
     ------
     ParameterError
-        If ``value`` is not one of ``options``; the message lists them.
+        If ``value`` is not one of ``options``; the message lists them. An array,
+        list, dict or set is never one of the options, even when it compares equal
+        element by element.
     """
-    try:
-        ok = value in options
-    except TypeError:  # unhashable value and a set/dict of options
+    if isinstance(value, (np.ndarray, list, dict, set)):
         ok = False
+    else:
+        try:
+            ok = bool(value in options)
+        except (TypeError, ValueError):  # unhashable value, or an ambiguous comparison
+            ok = False
     if not ok:
         listed = ", ".join(repr(o) for o in options)
         raise ParameterError(f"{name} must be one of {listed}, got {shown(value)}")
@@ -187,3 +195,42 @@ def real_array(
         raise ParameterError(f"{name} must be <= {hi:g} elementwise, got {a.tolist()}")
     a.setflags(write=False)
     return a
+
+
+def writable_folder(path: Any, name: str = "out") -> Path:
+    """Create a folder if it is missing and check that a file can be written in it.
+
+    Commands call this before doing any work, so that a folder that cannot be
+    written is reported at once rather than after the results are computed.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The folder.
+    name : str, optional
+        The argument's name, used in the message (default ``"out"``).
+
+    Returns
+    -------
+    Path
+        ``path`` as a :class:`~pathlib.Path`; the folder exists and is writable.
+
+    Raises
+    ------
+    ParameterError
+        If ``path`` is not a path, or the folder cannot be created or written
+        (the operating system's reason is in the message).
+    """
+    if isinstance(path, bool) or not isinstance(path, (str, os.PathLike)) or not str(path):
+        raise ParameterError(f"{name} must be a folder path, got {shown(path)}")
+    folder = Path(path)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".auvblocks-write-check-"):
+            pass
+    except (OSError, ValueError) as exc:  # ValueError: an embedded NUL byte
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        raise ParameterError(
+            f"{name} = {str(folder)!r}: cannot create or write the folder: {reason}"
+        ) from None
+    return folder

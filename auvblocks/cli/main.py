@@ -13,6 +13,7 @@ import sys
 import textwrap
 
 from .. import __version__
+from .._checks import writable_folder
 from ..exceptions import AuvblocksError
 
 __all__ = ["COMMANDS", "DESCRIPTION", "EXAMPLES", "build_parser", "main"]
@@ -94,14 +95,23 @@ def main(argv: list[str] | None = None) -> int:
     Returns
     -------
     int
-        The exit status: 0, or 2 after an :class:`AuvblocksError`.
+        The exit status: 0, or 2 after an :class:`AuvblocksError` or an ``OSError``
+        (reported as one line on stderr).
+
+    Notes
+    -----
+    A command's output folder (``--out``) is created and checked for writing
+    before the command does any work.
     """
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        if getattr(args, "out", None) is not None:
+            writable_folder(args.out, "--out")
         return int(args._module.run(args) or 0)
-    except AuvblocksError as exc:
-        print(f"auvblocks {args.command}: error: {exc}", file=sys.stderr)
+    except (AuvblocksError, OSError) as exc:
+        message = " ".join(str(exc).split())
+        print(f"auvblocks {args.command}: error: {message}", file=sys.stderr)
         return 2
 
 

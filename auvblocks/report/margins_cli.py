@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from .._checks import writable_folder
 from ..blocks.allocation import SURFACE_AUTHORITY_OPTIONS
 from ..blocks.controllers import CONTROLLERS
 from ..blocks.plant import CORIOLIS_OPTIONS
@@ -85,7 +86,13 @@ def run(args: argparse.Namespace) -> int:
     -------
     int
         Exit status 0.
+
+    Raises
+    ------
+    ParameterError
+        If ``args.out`` cannot be created or written; checked before any work.
     """
+    writable_folder(args.out, "--out")
     report = margin_report(
         speeds=args.speed or (0.0, 0.5, 1.0, 2.0),
         faults=[FAULT_BY_NAME[None if f == "none" else f] for f in args.fault]

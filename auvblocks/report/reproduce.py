@@ -19,6 +19,7 @@ from typing import Any
 
 import control as ct
 
+from .._checks import writable_folder
 from ..blocks.actuators import ACTUATOR_MODELS
 from ..sim.jit import EXPECTED_COMPILE_S, kernels_cold, warmup
 from ..sim.metrics import PaperMetrics, paper_metrics, saturation_metrics
@@ -255,7 +256,13 @@ def reproduce(
         under ``"runs"``, and ``"compile_time_s"``: the time spent compiling the
         kernels first when numba's cache was cold (0 when warm), so that the
         scenarios' wall times are run times only.
+
+    Raises
+    ------
+    ParameterError
+        If ``out`` cannot be created or written; checked before any work.
     """
+    outdir = writable_folder(out, "out") if out is not None else None
     start = time.perf_counter()
     compile_time = compile_kernels(verbose=verbose)
     doc: dict = {
@@ -268,9 +275,6 @@ def reproduce(
         "report": REPORT,
         "compile_time_s": round(compile_time, 2),
     }
-    outdir = Path(out) if out is not None else None
-    if outdir is not None:
-        outdir.mkdir(parents=True, exist_ok=True)
     for k, reading in enumerate(readings):
         responses, metrics, runs = run_scenarios(reading, verbose=verbose, **scenario_kwargs)
         table = {n: m.as_dict() for n, m in metrics.items()}

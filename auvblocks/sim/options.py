@@ -71,7 +71,8 @@ class LoopOptions:
     actuator_model : {"filter_then_saturate", "saturate_then_filter"}
         Which reading of Eqs. 36-39 the actuators use.
     fault : {None, "aft", "surface", "front"}
-        Short form of a total loss: the actuator that fails (None: no fault) ...
+        Short form of a total loss: the actuator that fails (None: no fault; the
+        string ``"none"`` is refused) ...
     fault_time : float
         ... and its onset [s]; >= 0. Same as ``faults=[Loss(fault, at=fault_time)]``.
     faults : tuple of Fault
@@ -129,6 +130,11 @@ class LoopOptions:
         if self.allocation is not None:
             choice(self.allocation, "allocation", ALLOCATIONS)
         choice(self.actuator_model, "actuator_model", ACTUATOR_MODELS)
+        if isinstance(self.fault, str) and self.fault.strip().lower() == "none":
+            raise ParameterError(
+                f"fault must be None for no fault (the string {self.fault!r} is the command "
+                "line's spelling, --fault none); or one of 'aft', 'surface', 'front'"
+            )
         choice(self.fault, "fault", FAULT_NAMES)
         object.__setattr__(self, "fault_time", real(self.fault_time, "fault_time", lo=0.0))
         object.__setattr__(self, "faults", FaultSchedule(self.faults).faults)
