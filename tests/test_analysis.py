@@ -36,7 +36,8 @@ def test_proposed_pitch_quick(tmp_path):
         tmp_path,
     )
     table = json.loads((tmp_path / "sensitivity.json").read_text())
-    assert "default (LSODA rtol 1e-8)" in table and "aft" in table["default (LSODA rtol 1e-8)"]
+    default = next(k for k in table if k.startswith("default ("))
+    assert "aft" in table[default]
     assert (tmp_path / "barrier_leak_aft.png").stat().st_size > 10_000
     assert "paper:" in out
 
@@ -57,10 +58,13 @@ def test_bench_quick(tmp_path):
         assert {
             "diagram_s",
             "default_s",
+            "scipy_s",
             "floor_s",
             "diagram_evals",
             "default_evals",
             "floor_evals",
+            "nfev",
+            "rhs_eval_s",
         } <= set(row)
 
 

@@ -24,6 +24,38 @@ The bias is added after the clip: it models an offset in the delivered force
 acts on the filter's output, does not see; so a biased actuator can deliver up
 to limit + |b|. With k = 1, no stuck, b = 0 and c = 1 the outputs are bitwise
 those of the fault-free model.
+
+Actuator-limit modes
+--------------------
+With ``"filter_then_saturate"`` the output (F, F_dot) jumps in its rate where the
+filter state xi reaches the limit (F_dot goes from xi_dot to 0), and the
+saturation-aware law feeds F_dot back, so the closed loop's right-hand side is
+discontinuous there. An integrator that locates those switches
+(:func:`auvblocks.sim.integrate.integrate_loop`) runs the block in *modes*: the
+block's scratch vector holds ``w[0]`` = the mode (0 inside, +1 at +limit, -1 at
+-limit) and ``w[1]`` = the modes-on flag. With the flag on, the output follows the
+mode, not the pointwise test:
+
+========  ==============================  =====================================
+mode      (F, F_dot)                      the switch that leaves it
+========  ==============================  =====================================
+0         (clip(xi, +-1.5 limit), xi_dot)  xi reaches +limit or -limit
++1 / -1   (+-limit, 0)                    xi comes back inside the limit
+========  ==============================  =====================================
+
+so the right-hand side is smooth between switches (the mode-0 formula is extended
+past the limit for the integrator's trial iterates; the clip at 1.5 limit, which the
+accepted trajectory never reaches, keeps exp(lam F^2) of the saturation-aware law
+finite). The filter always integrates the raw command, so xi and xi_dot are
+continuous and the switches are transversal: no sliding, no chattering. On the
+accepted trajectory the mode output equals the pointwise one. The flag is 0 in every
+scratch vector the blocks and :class:`~auvblocks.sim.compiled.CompiledLoop` allocate,
+so the diagram and the scipy paths run the pointwise formula, unchanged.
+
+``"saturate_then_filter"`` needs no modes: its clip acts on the command, inside the
+filter's right-hand side, so xi, xi_dot and the outputs are continuous and only
+xi_ddot has a kink; the step-size control absorbs a kink (a lower local order for
+one step), not a jump.
 """
 
 from __future__ import annotations
@@ -186,6 +218,7 @@ def actuator(
         params,
         actuator_block_output,
         actuator_block_update,
+        nwork=2,
         feedthrough=(1, 2, 3, 4),
     )
     return kernel_system(
@@ -200,7 +233,8 @@ def actuator(
 @_k.jit
 def actuator_block_output(t, x, u, p, w, y):
     """(F, F_dot) from the filter state and the fault inputs; p = [limit, a1, a2,
-    filter_first]; u = [command, health, stuck, stuck_value, bias, lag_scale]."""
+    filter_first]; u = [command, health, stuck, stuck_value, bias, lag_scale];
+    w = [mode, modes_on] (see the module docstring)."""
     k, stuck = u[1], u[2]
     if k == 0.0:
         y[0], y[1] = 0.0, 0.0
@@ -208,7 +242,10 @@ def actuator_block_output(t, x, u, p, w, y):
     if stuck == 2.0:
         F, F_dot = u[3], 0.0
     else:
-        F, F_dot = _k.actuator_output(x[0], x[1], 1.0, p[0], p[3] > 0.5)
+        if w[1] > 0.5 and p[3] > 0.5:
+            F, F_dot = _k.actuator_mode_output(x[0], x[1], w[0], p[0])
+        else:
+            F, F_dot = _k.actuator_output(x[0], x[1], 1.0, p[0], p[3] > 0.5)
         if stuck == 1.0:
             F_dot = 0.0
     y[0] = k * F + u[4]

@@ -6,6 +6,10 @@ onsets), restarting the solver at each one, and joins the pieces into one
 ``TimeResponseData``. At an event time the response holds two samples: the
 value just before and just after.
 
+The default integrator is the compiled Radau IIA(5) of :mod:`auvblocks.sim.integrate`,
+which also locates the actuator-limit switches; scipy's ``solve_ivp`` methods are the
+reference path (``SolverOptions(method=...)``).
+
 Two executions of one loop description can be integrated (``Scenario.path``):
 ``"compiled"`` (the default), the diagram compiled by
 :func:`auvblocks.sim.compiled.compile_loop`, or ``"diagram"``, the
@@ -16,6 +20,7 @@ is 15-40 times faster end to end (``analysis/bench/run.py``).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -33,6 +38,13 @@ from ..exceptions import AuvblocksError, ParameterError, SimulationError, Singul
 from ..model.gnc import PITCH_SINGULARITY_TOL
 from .compiled import CompiledLoop, compile_loop
 from .diagram import closed_loop
+from .integrate import integrate_loop
+from .metrics import (
+    DetectionMetrics,
+    SaturationMetrics,
+    detection_metrics,
+    saturation_metrics,
+)
 from .options import LoopOptions
 
 __all__ = [
@@ -48,9 +60,14 @@ __all__ = [
     "MAX_SAMPLES",
     "segment_grid",
     "default_solver",
+    "SCIPY_SOLVERS",
+    "SCIPY_FALLBACK",
 ]
 
-SOLVERS = ("Radau", "BDF", "LSODA", "RK45", "DOP853", "RK23")
+#: ``"radau5"``: the compiled Radau IIA(5) with actuator-limit modes
+#: (:mod:`auvblocks.sim.integrate`); the others are ``scipy.integrate.solve_ivp``'s.
+SOLVERS = ("radau5", "Radau", "BDF", "LSODA", "RK45", "DOP853", "RK23")
+SCIPY_SOLVERS = SOLVERS[1:]
 
 #: Largest absolute tolerance :class:`SolverOptions` accepts.
 MAX_ATOL = 1e-2
@@ -64,12 +81,18 @@ PATHS = ("compiled", "diagram")
 
 @dataclass(frozen=True)
 class SolverOptions:
-    """Integrator settings for ``scipy.integrate.solve_ivp``.
+    """Integrator settings.
 
-    The field defaults are the baseline's settings; a :class:`Scenario` built
-    without ``solver`` takes :func:`default_solver` of its controller, chosen by
-    the accuracy/cost study in ``analysis/solver_study.py`` (results in
-    ``analysis/solver_study.md``).
+    ``method="radau5"`` integrates the compiled loop in compiled code
+    (:func:`auvblocks.sim.integrate.integrate_loop`: Radau IIA(5), the actuator-limit
+    switches located as events); any other method is ``scipy.integrate.solve_ivp``'s
+    (the reference path). A :class:`Scenario` built without ``solver`` takes
+    :func:`default_solver` of its controller, chosen by the accuracy/cost study in
+    ``analysis/solver_study.py`` (results in ``analysis/solver_study.md``).
+
+    radau5 needs a compiled loop without Python-evaluated sources and no
+    disturbance; :func:`simulate` runs any other case (the diagram path, a user's
+    ``Trajectory`` subclass, a disturbance) with :data:`SCIPY_FALLBACK` instead.
 
     Attributes
     ----------
@@ -88,7 +111,9 @@ class SolverOptions:
         past it the run stops with a :class:`SimulationError` saying how far it got.
         The default is far above what any paper-like scenario needs (about 1e5).
     wall_time_limit : float or None
-        Most wall-clock time a run may take [s]; None: no limit.
+        Most wall-clock time a run may take [s] on the scipy path; None: no limit.
+        (The compiled radau5 path runs without returning to Python and is bounded
+        by ``max_evaluations``.)
     """
 
     method: str = "LSODA"
@@ -123,20 +148,30 @@ class SolverOptions:
             object.__setattr__(self, "wall_time_limit", limit)
 
 
+#: What a radau5 run falls back to where the compiled integrator cannot run (the
+#: diagram path, Python-evaluated sources, a disturbance), per controller: the
+#: previous defaults (scipy LSODA, rtol 1e-6 baseline / 1e-8 proposed).
+SCIPY_FALLBACK = {
+    "baseline": SolverOptions(method="LSODA", rtol=1e-6, atol=1e-8),
+    "proposed": SolverOptions(method="LSODA", rtol=1e-8, atol=1e-10),
+}
+
+
 def default_solver(controller: str) -> SolverOptions:
     """The integrator settings :class:`Scenario` uses unless told otherwise.
 
-    Chosen by measurement (``analysis/solver_study.md``): accuracy against a
-    tight-tolerance reference and cost, per controller.
+    Chosen by measurement (``analysis/solver_study.md``, "Compiled Radau IIA(5) with
+    actuator-limit modes"): radau5, rtol 1e-6, atol 1e-8, for both controllers.
 
-    - baseline: LSODA, rtol 1e-6, atol 1e-8. Every paper metric equals the
-      rtol 1e-10 reference's to the printed digit; max |z error| < 2e-5 m,
-      max |theta error| < 3e-5 deg; the cheapest method at that accuracy.
-    - proposed: LSODA, rtol 1e-8, atol 1e-10. The saturation-aware law switches
-      at the actuator limits (F_dot jumps between xi_dot and 0 with the barrier
-      weight near 1): Radau and BDF fail there below rtol 1e-4 and RK45 below
-      1e-6, and at rtol 1e-6 LSODA's pitch metrics are still off by up to 6 deg.
-      At 1e-8 they agree with a 1e-9 run to about 1e-3 deg.
+    - The actuator-limit switches are located as events, so the right-hand side is
+      smooth between them and the saturation-aware runs converge: the default and
+      10x and 100x tighter tolerances agree within 2e-3 deg on every pitch metric and
+      4e-5 m (or s) on every depth metric of proposed_aft and proposed_surface.
+    - The five paper scenarios give the previous defaults' metrics (scipy LSODA, rtol
+      1e-6 baseline / 1e-8 proposed) to the printed digits, with fewer evaluations,
+      faster.
+    - scipy's methods stay selectable (the reference path); :data:`SCIPY_FALLBACK`
+      holds the previous defaults, used where radau5 cannot run.
 
     Parameters
     ----------
@@ -148,9 +183,7 @@ def default_solver(controller: str) -> SolverOptions:
     SolverOptions
     """
     choice(controller, "controller", CONTROLLERS)
-    if controller == "proposed":
-        return SolverOptions(method="LSODA", rtol=1e-8, atol=1e-10)
-    return SolverOptions(method="LSODA", rtol=1e-6, atol=1e-8)
+    return SolverOptions(method="radau5", rtol=1e-6, atol=1e-8)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -367,6 +400,45 @@ class ScenarioResponse(ct.TimeResponseData):
     wall_time: float
     segments: NDArray[np.float64]
 
+    def after_events(self) -> ScenarioResponse:
+        """The same response with one sample per time: the one after each event.
+
+        At an event the response holds the value just before and just after it;
+        this view drops the first of each pair, so time is strictly increasing
+        (``np.gradient``, ``to_pandas()`` indexing, resampling).
+
+        Returns
+        -------
+        ScenarioResponse
+        """
+        t = np.asarray(self.time)
+        keep = np.r_[np.diff(t) > 0, True]
+        resp = ScenarioResponse(
+            t[keep],
+            np.asarray(self.outputs)[:, keep],
+            np.asarray(self.states)[:, keep],
+            np.asarray(self.inputs)[:, keep],
+            output_labels=self.output_labels,
+            state_labels=self.state_labels,
+            input_labels=self.input_labels,
+            title=self.title,
+            sysname=self.sysname,
+            plot_inputs=False,
+        )
+        resp.scenario, resp.nfev, resp.wall_time = self.scenario, self.nfev, self.wall_time
+        resp.segments = self.segments
+        return resp
+
+    @property
+    def saturation(self) -> SaturationMetrics:
+        """Saturation and windup of the run (:func:`auvblocks.sim.metrics.saturation_metrics`)."""
+        return saturation_metrics(self)
+
+    @property
+    def detection(self) -> DetectionMetrics:
+        """Detection time and reconfiguration window (:func:`~.metrics.detection_metrics`)."""
+        return detection_metrics(self)
+
 
 class _WorkLimitError(Exception):
     """Raised inside the right-hand side when a run exceeds its work budget."""
@@ -470,6 +542,44 @@ def _first_non_finite(t, X, labels) -> str:
     return f"t = {t[k]:.9g} s, state {labels[i]!r}"
 
 
+def _integrate_radau5(scenario, sys, compiled, events):
+    """The compiled Radau IIA(5) run; returns (t, X, segment sizes, nfev)."""
+    opts = scenario.solver
+    grids = [segment_grid(a, b, scenario.dt) for a, b in zip(events[:-1], events[1:], strict=True)]
+    run = integrate_loop(
+        compiled,
+        scenario.initial_state(sys),
+        events,
+        grids,
+        rtol=opts.rtol,
+        atol=opts.atol,
+        max_step=opts.max_step,
+        max_nfev=opts.max_evaluations,
+    )
+    if run.status != 0:
+        a, b = events[run.segment], events[run.segment + 1]
+        why = run.message
+        i = compiled.theta_index
+        last = run.X[:, np.isfinite(run.X[0])]
+        if i is not None and last.size and abs(math.cos(last[i, -1])) < 1e-3:
+            why += (
+                f"; block 'plant': the zyx Euler kinematics are near singular "
+                f"(theta = {math.degrees(last[i, -1]):.6g} deg)"
+            )
+        raise SimulationError(
+            f"scenario {scenario.name!r}: radau5 failed in segment [{a}, {b}] s "
+            f"near t = {run.t_end:.9g} s: {why}"
+        )
+    t = np.concatenate(grids)
+    if not np.isfinite(run.X).all():
+        raise SimulationError(
+            f"scenario {scenario.name!r}: the state became non-finite at "
+            f"{_first_non_finite(t, run.X, list(sys.state_labels))}: the loop diverged "
+            "(or a block produced NaN)"
+        )
+    return t, run.X, [len(g) for g in grids], run.counters["nfev"]
+
+
 def _integrate(scenario, sys, compiled, disturbance, events, start):
     """Integrate segment by segment; returns (t, X, segment sizes, nfev)."""
     opts = scenario.solver
@@ -546,6 +656,7 @@ def simulate(
     *,
     system: ct.NonlinearIOSystem | None = None,
     disturbance: Callable[[float], ArrayLike] | None = None,
+    event_samples: str = "both",
 ) -> ScenarioResponse:
     """Simulate a scenario, exactly at its event times.
 
@@ -560,21 +671,41 @@ def simulate(
         compiled evaluator directly.
     disturbance : callable, optional
         ``disturbance(t) -> (6,)`` inertial disturbance Delta [N, N m]; default 0.
+    event_samples : {"both", "after"}
+        ``"both"`` (default): at each event time the response holds two samples,
+        the values just before and just after. ``"after"``: only the one after,
+        so time is strictly increasing (:meth:`ScenarioResponse.after_events`).
 
     Returns
     -------
     ScenarioResponse
         Time [s], outputs and states by name (angles in rad), and how the run went.
+
+    Notes
+    -----
+    ``scenario.solver.method == "radau5"`` (the default) integrates the compiled loop
+    in compiled code (:func:`auvblocks.sim.integrate.integrate_loop`); a diagram, a
+    loop with Python-evaluated sources or a ``disturbance`` is integrated instead by
+    scipy with :data:`SCIPY_FALLBACK` of the controller. Other methods are scipy's.
     """
+    choice(event_samples, "event_samples", ("both", "after"))
     if not isinstance(scenario, Scenario):
         raise ParameterError(f"scenario must be a Scenario, got {type(scenario).__name__}")
     sys = scenario.system() if system is None else _check_system(scenario, system)
+    own_disturbance = disturbance is not None
     disturbance = checked_disturbance(disturbance, sys.ninputs)
     compiled = getattr(sys, "compiled", None)
     compiled = compiled if isinstance(compiled, CompiledLoop) else None
     events = event_times(scenario)
     start = time.perf_counter()
-    t, X, sizes, nfev = _integrate(scenario, sys, compiled, disturbance, events, start)
+    if scenario.solver.method == "radau5":
+        if compiled is not None and not compiled.has_python_sources and not own_disturbance:
+            t, X, sizes, nfev = _integrate_radau5(scenario, sys, compiled, events)
+        else:  # the compiled integrator cannot run this system: the scipy fallback
+            fallback = dataclasses.replace(scenario, solver=SCIPY_FALLBACK[scenario.controller])
+            t, X, sizes, nfev = _integrate(fallback, sys, compiled, disturbance, events, start)
+    else:
+        t, X, sizes, nfev = _integrate(scenario, sys, compiled, disturbance, events, start)
     U = np.stack([np.asarray(disturbance(tk), dtype=float) for tk in t], axis=1)
     # At an event the response holds two samples: the one that ends a segment must see
     # that segment's signals (the left limit) and the one that starts the next its
@@ -612,4 +743,4 @@ def simulate(
     resp.nfev = nfev
     resp.wall_time = wall
     resp.segments = events
-    return resp
+    return resp.after_events() if event_samples == "after" else resp
