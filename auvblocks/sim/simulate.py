@@ -38,7 +38,7 @@ from ..exceptions import AuvblocksError, ParameterError, SimulationError, Singul
 from ..model.gnc import PITCH_SINGULARITY_TOL
 from .compiled import CompiledLoop, compile_loop
 from .diagram import closed_loop
-from .integrate import integrate_loop
+from .integrate import STATUS_MAX_WORK, integrate_loop
 from .metrics import (
     DetectionMetrics,
     SaturationMetrics,
@@ -556,6 +556,13 @@ def _integrate_radau5(scenario, sys, compiled, events):
         max_step=opts.max_step,
         max_nfev=opts.max_evaluations,
     )
+    if run.status == STATUS_MAX_WORK and run.counters["nfev"] >= opts.max_evaluations:
+        done = (run.t_end - events[0]) / (events[-1] - events[0])
+        raise SimulationError(
+            f"scenario {scenario.name!r}: stopped at t = {run.t_end:.6g} s "
+            f"({100 * done:.1f} % of the horizon) after {opts.max_evaluations:,} "
+            "right-hand-side evaluations (solver.max_evaluations)"
+        )
     if run.status != 0:
         a, b = events[run.segment], events[run.segment + 1]
         why = run.message
