@@ -247,7 +247,11 @@ class Scenario(LoopOptions):
                 f"fault_time must be before the end of the horizon (duration = {duration} s), "
                 f"got {self.fault_time} s"
             )
-        dt = real(self.dt, "dt", lo=0.0, lo_open=True, hi=duration)
+        dt = real(self.dt, "dt", lo=0.0, lo_open=True)
+        if dt > duration:
+            raise ParameterError(
+                f"dt = {dt:g} s must not exceed the horizon, duration = {duration:g} s"
+            )
         samples = duration / dt
         if samples > MAX_SAMPLES:
             raise ParameterError(
@@ -481,7 +485,8 @@ def checked_disturbance(disturbance, ninputs: int):
     Returns
     -------
     callable
-        Raises :class:`ParameterError` naming the time and what was wrong.
+        Raises :class:`ParameterError` naming the time and what was wrong, also when
+        ``disturbance`` itself raises (that error is chained as the cause).
     """
     zero = np.zeros(ninputs)
     if disturbance is None:
@@ -494,8 +499,14 @@ def checked_disturbance(disturbance, ninputs: int):
 
     def d(t):
         try:
-            v = np.asarray(disturbance(t), dtype=float)
-        except (TypeError, ValueError) as exc:
+            raw = disturbance(t)
+        except Exception as exc:  # the user's function: its error, named and chained
+            raise ParameterError(
+                f"disturbance({t:.9g}) raised {type(exc).__name__}: {exc}"
+            ) from exc
+        try:
+            v = np.asarray(raw, dtype=float)
+        except (TypeError, ValueError, OverflowError) as exc:
             raise ParameterError(
                 f"disturbance({t:.9g}) must return {ninputs} numbers, got an error: {exc}"
             ) from exc
