@@ -38,7 +38,7 @@ from ..exceptions import AuvblocksError, ParameterError, SimulationError, Singul
 from ..model.gnc import PITCH_SINGULARITY_TOL
 from .compiled import CompiledLoop, compile_loop
 from .diagram import closed_loop
-from .integrate import integrate_loop
+from .integrate import STATUS_MAX_WORK, integrate_loop
 from .metrics import (
     DetectionMetrics,
     SaturationMetrics,
@@ -247,7 +247,11 @@ class Scenario(LoopOptions):
                 f"fault_time must be before the end of the horizon (duration = {duration} s), "
                 f"got {self.fault_time} s"
             )
-        dt = real(self.dt, "dt", lo=0.0, lo_open=True, hi=duration)
+        dt = real(self.dt, "dt", lo=0.0, lo_open=True)
+        if dt > duration:
+            raise ParameterError(
+                f"dt = {dt:g} s must not exceed the horizon, duration = {duration:g} s"
+            )
         samples = duration / dt
         if samples > MAX_SAMPLES:
             raise ParameterError(
@@ -481,7 +485,8 @@ def checked_disturbance(disturbance, ninputs: int):
     Returns
     -------
     callable
-        Raises :class:`ParameterError` naming the time and what was wrong.
+        Raises :class:`ParameterError` naming the time and what was wrong, also when
+        ``disturbance`` itself raises (that error is chained as the cause).
     """
     zero = np.zeros(ninputs)
     if disturbance is None:
@@ -494,8 +499,14 @@ def checked_disturbance(disturbance, ninputs: int):
 
     def d(t):
         try:
-            v = np.asarray(disturbance(t), dtype=float)
-        except (TypeError, ValueError) as exc:
+            raw = disturbance(t)
+        except Exception as exc:  # the user's function: its error, named and chained
+            raise ParameterError(
+                f"disturbance({t:.9g}) raised {type(exc).__name__}: {exc}"
+            ) from exc
+        try:
+            v = np.asarray(raw, dtype=float)
+        except (TypeError, ValueError, OverflowError) as exc:
             raise ParameterError(
                 f"disturbance({t:.9g}) must return {ninputs} numbers, got an error: {exc}"
             ) from exc
@@ -556,6 +567,13 @@ def _integrate_radau5(scenario, sys, compiled, events):
         max_step=opts.max_step,
         max_nfev=opts.max_evaluations,
     )
+    if run.status == STATUS_MAX_WORK and run.counters["nfev"] >= opts.max_evaluations:
+        done = (run.t_end - events[0]) / (events[-1] - events[0])
+        raise SimulationError(
+            f"scenario {scenario.name!r}: stopped at t = {run.t_end:.6g} s "
+            f"({100 * done:.1f} % of the horizon) after {opts.max_evaluations:,} "
+            "right-hand-side evaluations (solver.max_evaluations)"
+        )
     if run.status != 0:
         a, b = events[run.segment], events[run.segment + 1]
         why = run.message
