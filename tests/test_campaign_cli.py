@@ -17,7 +17,7 @@ pytest.importorskip("tqdm")
 
 from auvblocks.campaign import grid, sweep  # noqa: E402
 from auvblocks.campaign.output import METRIC_COLUMNS, Journal  # noqa: E402
-from auvblocks.cli.main import main  # noqa: E402
+from auvblocks.cli.command import main  # noqa: E402
 
 #: A small campaign whose cases take a few tenths of a second each (small steps).
 OPTIONS = [

@@ -63,7 +63,7 @@ def test_help_is_plain_text_with_examples(argv, capsys):
     for markup in ("``", ":func:", ":class:", ":mod:"):
         assert markup not in out
     if argv == ["--help"]:
-        for name in importlib.import_module("auvblocks.cli.main").COMMANDS:
+        for name in importlib.import_module("auvblocks.cli.command").COMMANDS:
             assert f"auvblocks {name} " in out.split("examples:")[1]
     else:
         assert f"auvblocks {argv[0]} " in out.split("example:")[1]

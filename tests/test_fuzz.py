@@ -380,7 +380,7 @@ def test_loop_margins_grids(hover_loop, omega):
 
 # --- the command line -------------------------------------------------------------------
 
-_MAIN = "import sys; from auvblocks.cli.main import main; sys.exit(main())"
+_MAIN = "import sys; from auvblocks.cli.command import main; sys.exit(main())"
 
 CLI_VECTORS = [
     ["margins", "--speed", "nan", "--out", "{out}"],

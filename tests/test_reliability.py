@@ -25,7 +25,7 @@ from auvblocks import (
     paper_vehicle,
     simulate,
 )
-from auvblocks.cli.main import build_parser
+from auvblocks.cli.command import build_parser
 from auvblocks.linear import analysis_diagram, loop_margins, loop_transfer, operating_point
 
 V = paper_vehicle()
@@ -281,7 +281,7 @@ def test_python_none_is_no_fault_and_none_the_command_line_spelling():
 
 
 #: The ``auvblocks`` console script, run by this interpreter.
-_MAIN = "import sys; from auvblocks.cli.main import main; sys.exit(main())"
+_MAIN = "import sys; from auvblocks.cli.command import main; sys.exit(main())"
 
 
 def _cli(*argv: str, timeout: float = 120.0) -> subprocess.CompletedProcess:

@@ -36,12 +36,12 @@ block's scratch vector holds ``w[0]`` = the mode (0 inside, +1 at +limit, -1 at
 -limit) and ``w[1]`` = the modes-on flag. With the flag on, the output follows the
 mode, not the pointwise test:
 
-========  ==============================  =====================================
-mode      (F, F_dot)                      the switch that leaves it
-========  ==============================  =====================================
-0         (clip(xi, +-1.5 limit), xi_dot)  xi reaches +limit or -limit
-+1 / -1   (+-limit, 0)                    xi comes back inside the limit
-========  ==============================  =====================================
+========  ================================  =====================================
+mode      (F, F_dot)                        the switch that leaves it
+========  ================================  =====================================
+0         (clip(xi, +-1.5 limit), xi_dot)   xi reaches +limit or -limit
++1 / -1   (+-limit, 0)                      xi comes back inside the limit
+========  ================================  =====================================
 
 so the right-hand side is smooth between switches (the mode-0 formula is extended
 past the limit for the integrator's trial iterates; the clip at 1.5 limit, which the

@@ -25,7 +25,7 @@ bias_*              offset added to the delivered output                   N, N 
 lag_scale_*         factor on the actuator lag's time constants            -
 declared_*          effectiveness the fault detection declares             -
 k_hat_*             effectiveness the controller uses (after threshold)    -
-delta               detected fault state: 0 none, 1 aft, 2 surface, 3 front -
+delta               fault state: 0 none, 1 aft, 2 surface, 3 front         -
 X_main              surge force of the main thruster (flight, Figure 3)    N
 <eta>_d             reference position/attitude                            m, rad
 <eta>_d_dot         reference rate                                         m/s, rad/s

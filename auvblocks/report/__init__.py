@@ -9,7 +9,7 @@ time responses; :mod:`.reproduce` runs the paper's scenarios.
 
 from .files import report_images, write_report
 from .margin_data import JSON_KEYS, MarginReport, MarginRow, margin_report, point_label
-from .margin_figures import bode_figure, figure_png, margin_figures, nyquist_figure
+from .margin_figures import bode_figure, figure_png, nyquist_figure
 from .plotting import (
     FIGURES,
     FaultOnset,
@@ -20,7 +20,7 @@ from .plotting import (
     plot_signals,
 )
 from .render import LIMITATIONS, Image, to_html, to_json, to_markdown
-from .reproduce import PAPER_TABLES, format_tables, reproduce, run_scenarios
+from .reproduce import PAPER_TABLES, format_tables, run_scenarios
 
 __all__ = [
     # margin report: data
@@ -38,7 +38,6 @@ __all__ = [
     # margin report: figures and files
     "bode_figure",
     "nyquist_figure",
-    "margin_figures",
     "figure_png",
     "report_images",
     "write_report",
@@ -54,5 +53,4 @@ __all__ = [
     "PAPER_TABLES",
     "run_scenarios",
     "format_tables",
-    "reproduce",
 ]
