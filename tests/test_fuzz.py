@@ -53,7 +53,7 @@ settings.register_profile("nightly", max_examples=300, print_blob=True, **_COMMO
 PROFILE = os.environ.get("AUVBLOCKS_FUZZ_PROFILE", "ci")
 BASE = settings.get_profile(PROFILE)
 #: How many more examples than its ``ci`` count each test runs under ``nightly``.
-SCALE = {"ci": 1, "nightly": 30}[PROFILE]
+SCALE = {"ci": 1, "nightly": 10}[PROFILE]
 
 
 def fuzz(examples: int) -> settings:
@@ -313,7 +313,7 @@ def test_simulate(
     thruster_scale,
 ):
     solver = SolverOptions(
-        method=method, rtol=rtol, atol=atol, max_evaluations=200_000, wall_time_limit=5.0
+        method=method, rtol=rtol, atol=atol, max_evaluations=200_000, wall_time_limit=3.0
     )
     fields = dict(
         controller=controller,

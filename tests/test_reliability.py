@@ -85,11 +85,31 @@ def test_disturbance_of_the_wrong_shape_is_refused_before_the_kernel(value, shap
     assert "disturbance(0)" in str(exc.value) and shape in str(exc.value)
 
 
+def test_huge_disturbance_is_refused_naming_the_time():
+    """Found by the nightly fuzz run: 1e300 N overflowed inside scipy's error norm (RK23)."""
+    solver = SolverOptions(method="RK23", rtol=1e-3, atol=1e-2)
+    with pytest.raises(ParameterError, match="MAX_DISTURBANCE") as exc:
+        simulate(Scenario(duration=2.0, solver=solver), disturbance=lambda t: np.full(6, 1e300))
+    assert "disturbance(0)" in str(exc.value)
+
+
+def test_loop_margins_on_a_grid_spanning_many_decades():
+    """Found by the nightly fuzz run: brentq gave up after 100 iterations on [1, 5.7e27]."""
+    m = loop_margins(loop_transfer({}, at="tauc_Z"), [1.0, 5.669375123571963e27])
+    assert all(
+        v is None or np.isfinite(v)
+        for v in dataclasses.astuple(m)
+        if not isinstance(v, (str, bool))
+    )
+
+
 def test_disturbance_that_is_not_callable_or_raises_is_an_error():
     with pytest.raises(ParameterError, match="disturbance"):
         simulate(Scenario(duration=5.0), disturbance=np.zeros(6))
     with pytest.raises(ParameterError, match="disturbance"):
         simulate(Scenario(duration=5.0), disturbance=lambda t: ["a"] * 6)
+    with pytest.raises(ParameterError, match=r"disturbance\(0\) raised ZeroDivisionError"):
+        simulate(Scenario(duration=5.0), disturbance=lambda t: 1 / 0)
 
 
 # --- bounded work --------------------------------------------------------------------

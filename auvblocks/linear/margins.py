@@ -237,6 +237,16 @@ def _axis_pole_brackets(L: ct.StateSpace, omega: NDArray) -> set[int]:
     return {k for a, b in zip(first, last, strict=True) for k in range(max(a, 0), b + 1)}
 
 
+#: brentq's iteration cap: enough for bisection across any bracket of doubles (a grid
+#: may span 1e-300 .. 1e300 rad/s; scipy's default of 100 failed on [1, 5.7e27])
+_ROOT_MAXITER = 2200
+
+
+def _root(f, a: float, b: float) -> float:
+    """The root of f in [a, b] (a sign change), to 1e-12 rad/s or double precision."""
+    return brentq(f, a, b, xtol=1e-12, maxiter=_ROOT_MAXITER)
+
+
 def _siso_crossings(L: ct.StateSpace, omega: NDArray, resp: NDArray):
     """Refined gain and phase crossover frequencies of a SISO loop."""
     A, B, C, D = _matrices(L)
@@ -255,12 +265,12 @@ def _siso_crossings(L: ct.StateSpace, omega: NDArray, resp: NDArray):
     wg = []
     for k in np.nonzero(np.diff(np.sign(mag - 1.0)))[0]:
         if k not in blocked:
-            wg.append(brentq(lambda w: abs(Ljw(w)) - 1.0, omega[k], omega[k + 1], xtol=1e-12))
+            wg.append(_root(lambda w: abs(Ljw(w)) - 1.0, omega[k], omega[k + 1]))
     wp = []
     im = resp.imag
     for k in np.nonzero(np.diff(np.sign(im)))[0]:
         if k not in blocked and (resp[k].real < 0 or resp[k + 1].real < 0):
-            w = brentq(lambda w: Ljw(w).imag, omega[k], omega[k + 1], xtol=1e-12)
+            w = _root(lambda w: Ljw(w).imag, omega[k], omega[k + 1])
             if Ljw(w).real < 0:
                 wp.append(w)
     return wg, wp, Ljw

@@ -57,6 +57,7 @@ __all__ = [
     "PATHS",
     "event_times",
     "MAX_ATOL",
+    "MAX_DISTURBANCE",
     "MAX_SAMPLES",
     "segment_grid",
     "default_solver",
@@ -71,6 +72,10 @@ SCIPY_SOLVERS = SOLVERS[1:]
 
 #: Largest absolute tolerance :class:`SolverOptions` accepts.
 MAX_ATOL = 1e-2
+
+#: Largest magnitude of a disturbance entry accepted [N, N m] (the vehicle's force
+#: ceiling, :data:`auvblocks.model.params.MAX_FORCE`).
+MAX_DISTURBANCE = 1e9
 
 #: Most output samples a scenario may ask for (duration / dt and the event samples).
 MAX_SAMPLES = 2_000_000
@@ -473,7 +478,7 @@ class _Budget:
 
 
 def checked_disturbance(disturbance, ninputs: int):
-    """A disturbance wrapped so that every value is checked: shape (ninputs,), finite.
+    """A disturbance wrapped so that every value is checked: shape (ninputs,), finite, bounded.
 
     Parameters
     ----------
@@ -514,8 +519,14 @@ def checked_disturbance(disturbance, ninputs: int):
             raise ParameterError(
                 f"disturbance({t:.9g}) must return shape ({ninputs},), got shape {v.shape}"
             )
-        if not isfinite(v.sum()):
+        total = float(np.abs(v).sum())
+        if not isfinite(total):
             raise ParameterError(f"disturbance({t:.9g}) returned a non-finite value: {v.tolist()}")
+        if total > MAX_DISTURBANCE and np.abs(v).max() > MAX_DISTURBANCE:
+            raise ParameterError(
+                f"disturbance({t:.9g}) must be at most {MAX_DISTURBANCE:g} N or N m in magnitude "
+                f"(MAX_DISTURBANCE), got {v.tolist()}"
+            )
         return v
 
     return d
@@ -610,16 +621,19 @@ def _integrate(scenario, sys, compiled, disturbance, events, start):
         rhs = _segment_rhs(sys, compiled, b, disturbance, theta_index, budget)
         grid = segment_grid(a, b, scenario.dt)
         try:
-            sol = scipy.integrate.solve_ivp(
-                rhs,
-                (a, b),
-                x,
-                method=opts.method,
-                t_eval=grid,
-                rtol=opts.rtol,
-                atol=opts.atol,
-                max_step=opts.max_step,
-            )
+            # a diverging loop overflows inside scipy's norms: no warning, the
+            # non-finite check below names the time and state instead
+            with np.errstate(over="ignore", invalid="ignore"):
+                sol = scipy.integrate.solve_ivp(
+                    rhs,
+                    (a, b),
+                    x,
+                    method=opts.method,
+                    t_eval=grid,
+                    rtol=opts.rtol,
+                    atol=opts.atol,
+                    max_step=opts.max_step,
+                )
         except _WorkLimitError as exc:
             done = (budget.t - events[0]) / (events[-1] - events[0])
             raise SimulationError(
