@@ -117,6 +117,7 @@ def test_disturbance_that_is_not_callable_or_raises_is_an_error():
 
 @pytest.mark.parametrize("method", ["radau5", "LSODA"])
 def test_tiny_max_step_stops_at_the_evaluation_budget_quickly(method):
+    simulate(Scenario(duration=1.0, solver=SolverOptions(method=method)))  # compile first
     solver = SolverOptions(method=method, max_step=1e-7, max_evaluations=20_000)
     start = time.perf_counter()
     with pytest.raises(SimulationError, match="t = ") as exc:
