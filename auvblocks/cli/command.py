@@ -13,7 +13,6 @@ import sys
 import textwrap
 
 from .. import __version__
-from .._checks import writable_folder
 from ..exceptions import AuvblocksError
 
 __all__ = ["COMMANDS", "DESCRIPTION", "EXAMPLES", "build_parser", "main"]
@@ -100,14 +99,13 @@ def main(argv: list[str] | None = None) -> int:
 
     Notes
     -----
-    A command's output folder (``--out``) is created and checked for writing
-    before the command does any work.
+    Every command checks its output folder (``--out``) can be created and written
+    before it does any work (after checking its other arguments, so a bad option
+    leaves no folder behind).
     """
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        if getattr(args, "out", None) is not None:
-            writable_folder(args.out, "--out")
         return int(args._module.run(args) or 0)
     except (AuvblocksError, OSError) as exc:
         message = " ".join(str(exc).split())

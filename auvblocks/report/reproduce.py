@@ -338,5 +338,6 @@ def run(args: argparse.Namespace) -> int:
         Exit status 0.
     """
     readings = tuple(args.reading) if args.reading else ACTUATOR_MODELS
+    writable_folder(args.out, "--out")  # before any work
     reproduce(args.out, readings=readings, figures=not args.no_figures)
     return 0
