@@ -266,3 +266,18 @@ def test_after_events_gives_strictly_increasing_time():
     np.testing.assert_array_equal(after.outputs[:, j[0]], both.outputs[:, k[1]])
     assert np.all(np.isfinite(np.gradient(after.outputs[0], after.time)))
     assert after.saturation.time_saturated_s["front"] == both.saturation.time_saturated_s["front"]
+
+
+def test_a_wall_time_limit_stops_the_default_solver_too():
+    """radau5 cannot watch the clock: with a wall-time limit the run goes to scipy."""
+    import auvblocks as ab
+
+    sc = Scenario(
+        controller="proposed",
+        fault="aft",
+        fault_time=50.0,
+        duration=300.0,
+        solver=ab.SolverOptions(wall_time_limit=0.05),
+    )
+    with pytest.raises(ab.SimulationError, match="wall-time limit"):
+        simulate(sc)

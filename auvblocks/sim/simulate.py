@@ -116,9 +116,10 @@ class SolverOptions:
         past it the run stops with a :class:`SimulationError` saying how far it got.
         The default is far above what any paper-like scenario needs (about 1e5).
     wall_time_limit : float or None
-        Most wall-clock time a run may take [s] on the scipy path; None: no limit.
-        (The compiled radau5 path runs without returning to Python and is bounded
-        by ``max_evaluations``.)
+        Most wall-clock time a run may take [s]; None: no limit. The compiled radau5
+        path runs without returning to Python and cannot watch the clock, so a
+        radau5 run with a wall-time limit is integrated by the scipy fallback
+        (:data:`SCIPY_FALLBACK`, with these limits) instead.
     """
 
     method: str = "LSODA"
@@ -730,11 +731,17 @@ def simulate(
     compiled = compiled if isinstance(compiled, CompiledLoop) else None
     events = event_times(scenario)
     start = time.perf_counter()
-    if scenario.solver.method == "radau5":
-        if compiled is not None and not compiled.has_python_sources and not own_disturbance:
+    opts = scenario.solver
+    if opts.method == "radau5":
+        runnable = compiled is not None and not compiled.has_python_sources
+        if runnable and not own_disturbance and opts.wall_time_limit is None:
             t, X, sizes, nfev = _integrate_radau5(scenario, sys, compiled, events)
-        else:  # the compiled integrator cannot run this system: the scipy fallback
-            fallback = dataclasses.replace(scenario, solver=SCIPY_FALLBACK[scenario.controller])
+        else:  # radau5 cannot run this (or cannot watch the clock): the scipy fallback
+            limits = dict(
+                max_evaluations=opts.max_evaluations, wall_time_limit=opts.wall_time_limit
+            )
+            solver = dataclasses.replace(SCIPY_FALLBACK[scenario.controller], **limits)
+            fallback = dataclasses.replace(scenario, solver=solver)
             t, X, sizes, nfev = _integrate(fallback, sys, compiled, disturbance, events, start)
     else:
         t, X, sizes, nfev = _integrate(scenario, sys, compiled, disturbance, events, start)
