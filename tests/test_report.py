@@ -17,7 +17,6 @@ from auvblocks.report import (
     LIMITATIONS,
     MarginReport,
     bode_figure,
-    margin_figures,
     margin_report,
     nyquist_figure,
     to_html,
@@ -25,7 +24,7 @@ from auvblocks.report import (
     to_markdown,
     write_report,
 )
-from auvblocks.report.margin_figures import FAULT_STYLES
+from auvblocks.report.margin_figures import FAULT_STYLES, margin_figures
 from auvblocks.report.render import NOTES, Image
 
 
