@@ -90,6 +90,12 @@ class Fault:
 
     actuator: str
 
+    @property
+    def end(self) -> float:
+        """End of the fault [s] (inf: never)."""
+        until = getattr(self, "until", None)
+        return math.inf if until is None else until
+
     def windows(self) -> tuple[tuple[float, float], ...]:
         """The (start, end) intervals in which the fault is active [s].
 
@@ -97,7 +103,7 @@ class Fault:
         -------
         tuple of (float, float)
         """
-        return ((self.at, self.until),)
+        return ((self.at, self.end),)
 
     def records(self) -> list[tuple[float, float, float, float]]:
         """(start, end, kind, value) of the truth, for the faults block.
@@ -157,20 +163,6 @@ class Loss(Fault):
         object.__setattr__(self, "until", None if math.isinf(until) else until)
         object.__setattr__(self, "effectiveness", k)
 
-    @property
-    def end(self) -> float:
-        """End of the fault [s] (inf: never)."""
-        return math.inf if self.until is None else self.until
-
-    def windows(self) -> tuple[tuple[float, float], ...]:
-        """The active interval [s].
-
-        Returns
-        -------
-        tuple of (float, float)
-        """
-        return ((self.at, self.end),)
-
     def records(self) -> list[tuple[float, float, float, float]]:
         """(start, end, kind, value) records of the truth.
 
@@ -221,20 +213,6 @@ class Stuck(Fault):
         if self.value is not None:
             object.__setattr__(self, "value", real(self.value, "Stuck.value"))
 
-    @property
-    def end(self) -> float:
-        """End of the fault [s] (inf: never)."""
-        return math.inf if self.until is None else self.until
-
-    def windows(self) -> tuple[tuple[float, float], ...]:
-        """The active interval [s].
-
-        Returns
-        -------
-        tuple of (float, float)
-        """
-        return ((self.at, self.end),)
-
     def records(self) -> list[tuple[float, float, float, float]]:
         """(start, end, kind, value) records of the truth.
 
@@ -284,20 +262,6 @@ class Bias(Fault):
         object.__setattr__(self, "until", None if math.isinf(until) else until)
         object.__setattr__(self, "offset", real(self.offset, "Bias.offset"))
 
-    @property
-    def end(self) -> float:
-        """End of the fault [s] (inf: never)."""
-        return math.inf if self.until is None else self.until
-
-    def windows(self) -> tuple[tuple[float, float], ...]:
-        """The active interval [s].
-
-        Returns
-        -------
-        tuple of (float, float)
-        """
-        return ((self.at, self.end),)
-
     def records(self) -> list[tuple[float, float, float, float]]:
         """(start, end, kind, value) records of the truth.
 
@@ -337,20 +301,6 @@ class Slowed(Fault):
         object.__setattr__(self, "at", at)
         object.__setattr__(self, "until", None if math.isinf(until) else until)
         object.__setattr__(self, "factor", real(self.factor, "Slowed.factor", lo=1e-2, hi=1e2))
-
-    @property
-    def end(self) -> float:
-        """End of the fault [s] (inf: never)."""
-        return math.inf if self.until is None else self.until
-
-    def windows(self) -> tuple[tuple[float, float], ...]:
-        """The active interval [s].
-
-        Returns
-        -------
-        tuple of (float, float)
-        """
-        return ((self.at, self.end),)
 
     def records(self) -> list[tuple[float, float, float, float]]:
         """(start, end, kind, value) records of the truth.
