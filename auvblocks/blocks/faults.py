@@ -124,14 +124,16 @@ class Fault:
         return 1.0
 
 
-def _check_window(fault, at, until) -> tuple[float, float]:
-    at = _time(at, f"{type(fault).__name__}.at")
-    until = math.inf if until is None else real(until, f"{type(fault).__name__}.until")
+def _check_actuator_and_window(fault) -> None:
+    """Check a single-window fault's actuator, onset and end; store them as floats."""
+    _actuator(fault.actuator)
+    kind = type(fault).__name__
+    at = _time(fault.at, f"{kind}.at")
+    until = math.inf if fault.until is None else real(fault.until, f"{kind}.until")
     if until <= at:
-        raise ParameterError(
-            f"{type(fault).__name__}.until must be after at = {at} s, got {until} s"
-        )
-    return at, until
+        raise ParameterError(f"{kind}.until must be after at = {at} s, got {until} s")
+    object.__setattr__(fault, "at", at)
+    object.__setattr__(fault, "until", None if math.isinf(until) else until)
 
 
 @dataclass(frozen=True)
@@ -156,11 +158,8 @@ class Loss(Fault):
     until: float | None = None
 
     def __post_init__(self):
-        _actuator(self.actuator)
-        at, until = _check_window(self, self.at, self.until)
+        _check_actuator_and_window(self)
         k = real(self.effectiveness, "Loss.effectiveness", lo=0.0, hi=1.0)
-        object.__setattr__(self, "at", at)
-        object.__setattr__(self, "until", None if math.isinf(until) else until)
         object.__setattr__(self, "effectiveness", k)
 
     def records(self) -> list[tuple[float, float, float, float]]:
@@ -206,10 +205,7 @@ class Stuck(Fault):
     until: float | None = None
 
     def __post_init__(self):
-        _actuator(self.actuator)
-        at, until = _check_window(self, self.at, self.until)
-        object.__setattr__(self, "at", at)
-        object.__setattr__(self, "until", None if math.isinf(until) else until)
+        _check_actuator_and_window(self)
         if self.value is not None:
             object.__setattr__(self, "value", real(self.value, "Stuck.value"))
 
@@ -256,10 +252,7 @@ class Bias(Fault):
     until: float | None = None
 
     def __post_init__(self):
-        _actuator(self.actuator)
-        at, until = _check_window(self, self.at, self.until)
-        object.__setattr__(self, "at", at)
-        object.__setattr__(self, "until", None if math.isinf(until) else until)
+        _check_actuator_and_window(self)
         object.__setattr__(self, "offset", real(self.offset, "Bias.offset"))
 
     def records(self) -> list[tuple[float, float, float, float]]:
@@ -296,10 +289,7 @@ class Slowed(Fault):
     until: float | None = None
 
     def __post_init__(self):
-        _actuator(self.actuator)
-        at, until = _check_window(self, self.at, self.until)
-        object.__setattr__(self, "at", at)
-        object.__setattr__(self, "until", None if math.isinf(until) else until)
+        _check_actuator_and_window(self)
         object.__setattr__(self, "factor", real(self.factor, "Slowed.factor", lo=1e-2, hi=1e2))
 
     def records(self) -> list[tuple[float, float, float, float]]:
