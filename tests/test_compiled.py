@@ -250,3 +250,58 @@ def test_event_samples_see_left_and_right_signals(path):
     delta = resp.outputs[list(resp.output_labels).index("delta")]
     assert health[k].tolist() == [1.0, 0.0]
     assert delta[k].tolist() == [0.0, 1.0]
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    opts=options,
+    mass=st.floats(0.5, 2.0),
+    fault_time=st.floats(0.0, 100.0),
+    seed=st.integers(0, 2**32 - 1),
+)
+def test_reused_wiring_equals_a_fresh_compile(opts, mass, fault_time, seed):
+    """compile_blocks reuses a structure's program; the result is the own diagram's."""
+    from auvblocks.model.params import paper_vehicle
+    from auvblocks.sim import compiled as cm
+
+    compiled_closed_loop(opts)  # the structure is now known
+    vehicle = paper_vehicle().replace(M=mass * paper_vehicle().M, F_lim=40.0 + 20 * mass)
+    changed = dataclasses.replace(opts, vehicle=vehicle, fault_time=fault_time)
+    before = len(cm._WIRING)
+    reused = compiled_closed_loop(changed).compiled
+    assert len(cm._WIRING) == before  # no new structure
+    fresh = CompiledLoop(closed_loop(changed))
+    np.testing.assert_array_equal(reused.program, fresh.program)
+    np.testing.assert_array_equal(reused.data, fresh.data)
+    np.testing.assert_array_equal(reused.mode_table, fresh.mode_table)
+    assert reused.state_labels == fresh.state_labels
+    assert reused.output_labels == fresh.output_labels
+    rng = np.random.default_rng(seed)
+    x, u = 0.3 * rng.standard_normal(fresh.nstates), rng.standard_normal(6)
+    t = float(rng.uniform(0, 120))
+    np.testing.assert_array_equal(reused.rhs(t, x, u), fresh.rhs(t, x, u))
+    np.testing.assert_array_equal(reused.output(t, x, u), fresh.output(t, x, u))
+
+
+def test_a_new_structure_is_compiled_from_its_own_diagram():
+    from auvblocks.sim import compiled as cm
+
+    a = compiled_closed_loop(controller="baseline").compiled
+    b = compiled_closed_loop(controller="baseline", speed=1.0).compiled
+    assert a.state_labels != b.state_labels  # flight adds the surge integrator
+    key_a = cm._structure(closed_loop(controller="baseline").syslist, [], [])
+    key_b = cm._structure(closed_loop(controller="baseline", speed=1.0).syslist, [], [])
+    assert key_a != key_b
+
+
+def test_outputs_at_many_samples_equal_one_at_a_time():
+    """loop_outputs (no update pass) gives what output() gives, sample by sample."""
+    sc = paper_scenarios()["proposed_aft"]
+    loop = sc.system().compiled
+    rng = np.random.default_rng(3)
+    X = 0.3 * rng.standard_normal((loop.nstates, 25))
+    U = rng.standard_normal((6, 25))
+    t = np.linspace(0.0, 80.0, 25)
+    Y = loop.outputs(t, X, U)
+    for k in range(t.size):
+        np.testing.assert_array_equal(Y[:, k], loop.output(t[k], X[:, k], U[:, k]))

@@ -9,6 +9,7 @@ field, the value and what was expected.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -308,6 +309,7 @@ class Gains:
         return _replace(self, changes)
 
 
+@functools.cache
 def paper_vehicle() -> Vehicle:
     """The vehicle of Table 2 of Macatangay et al. (2023).
 
@@ -317,7 +319,7 @@ def paper_vehicle() -> Vehicle:
     Returns
     -------
     Vehicle
-        A new instance each call.
+        One instance, made once (it is immutable: ``replace`` gives changed copies).
     """
     return Vehicle(
         M=PAPER_M,
@@ -330,6 +332,7 @@ def paper_vehicle() -> Vehicle:
     )
 
 
+@functools.cache
 def paper_gains() -> Gains:
     """The controller gains of Table 2 of Macatangay et al. (2023).
 
@@ -338,7 +341,7 @@ def paper_gains() -> Gains:
     Returns
     -------
     Gains
-        A new instance each call.
+        One instance, made once (it is immutable: ``replace`` gives changed copies).
     """
     return Gains(
         Kp=(0.0, 0.0, 1.0, 0.0, 10.0, 0.0),

@@ -26,7 +26,7 @@ integrates.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from typing import Any
 
 import control as ct
@@ -44,11 +44,13 @@ from ..blocks.reference import reference_output
 from ..exceptions import ParameterError, SignalError, SingularityError
 from ..model import kernels as _k
 from ..model.gnc import PITCH_SINGULARITY_TOL
-from .diagram import closed_loop
+from ..model.signals import DELTA
+from .diagram import checked_interconnect, diagram_blocks, diagram_outputs, loop_options
 from .options import LoopOptions
 
 __all__ = [
     "CompiledLoop",
+    "compile_blocks",
     "compile_loop",
     "compiled_closed_loop",
     "loop_eval",
@@ -155,8 +157,9 @@ def loop_eval(
     wk, scr : array
         Its ``work`` and ``scratch`` vectors, the slots of Python-evaluated sources already
         filled; overwritten.
-    dx : (nstates,) array
-        Filled with dx/dt.
+    dx : (nstates,) or (0,) array
+        Filled with dx/dt, unless empty: then only the outputs are evaluated (the
+        update kernels are skipped).
     y : (noutputs,) or (0,) array
         Filled with the loop's outputs, unless empty.
     """
@@ -192,10 +195,11 @@ def loop_eval(
             scr[wo[b] : wo[b + 1]],
             wk[yo[b] : yo[b + 1]],
         )
-    # inputs of blocks without feed-through were gathered before their sources ran
-    _gather(0, nu, in_ptr, in_src, fdata, gin, wk, ubase)
+    if dx.shape[0] > 0:
+        # inputs of blocks without feed-through were gathered before their sources ran
+        _gather(0, nu, in_ptr, in_src, fdata, gin, wk, ubase)
     for b in range(nb):
-        if xo[b + 1] > xo[b]:
+        if dx.shape[0] > 0 and xo[b + 1] > xo[b]:
             _update(
                 kind[b],
                 t,
@@ -250,7 +254,7 @@ def loop_outputs(
     nx = X.shape[0]
     ny = prog[prog[_NHEAD - 1] + 2]
     Y = np.empty((ny, n))
-    dx = np.empty(nx)
+    dx = np.empty(0)  # outputs only: no update pass
     y = np.empty(ny)
     # contiguous copies of the columns: loop_eval (and every kernel under it) then has
     # the one specialisation that rhs uses, instead of a second one for strided arrays
@@ -515,24 +519,62 @@ class CompiledLoop:
         tail = np.array([p_off[-1], p_off[-1], diagram.noutputs], dtype=np.int64)
         self.program = np.concatenate([head, *body, tail])
         self.program.setflags(write=False)
-        self.data = np.concatenate([*params, in_gain, out_gain]).astype(float)
+        self._gains = np.array([*in_gain, *out_gain], dtype=float)
+        self._python_index = tuple(python_sources)
+        self._y_off = y_off
+        self._bind(blocks)
+
+    def _bind(self, blocks: list[ct.InputOutputSystem]) -> None:
+        """Take the parameters, work sizes and Python sources from ``blocks`` (wired as the
+        program says)."""
+        params = [
+            np.empty(0) if getattr(blk, "kernel", None) is None else blk.kernel.params
+            for blk in blocks
+        ]
+        self.data = np.concatenate([*params, self._gains]).astype(float)
         self.data.setflags(write=False)
-        self.nstates = int(x_off[-1])
-        self.noutputs = diagram.noutputs
+        nb = int(self.program[0])
+        h = self.program[4:_NHEAD]
+        xo = self.program[h[2] : h[2] + nb + 1]
+        wo = self.program[h[6] : h[6] + nb + 1]
+        nsig, next_, nu = (int(v) for v in self.program[1:4])
+        self.nstates = int(xo[-1])
+        self.noutputs = len(self.output_labels)
         self._python_sources = [
-            (blocks[b], int(y_off[b]), blocks[b].noutputs) for b in python_sources
+            (blocks[b], int(self._y_off[b]), blocks[b].noutputs) for b in self._python_index
         ]
         self.python_slots = np.array(
             [y0 + i for _, y0, n in self._python_sources for i in range(n)], dtype=np.int64
         )
         self.work = np.zeros(nsig + next_ + nu)
-        self.scratch = np.zeros(int(w_off[-1]))
+        self.scratch = np.zeros(int(wo[-1]))
         self._no_y = np.empty(0)
-        self.has_python_sources = bool(python_sources)
+        self.has_python_sources = bool(self._python_index)
         self.mode_table = _mode_table(self.program, self.data)
         self.mode_table.setflags(write=False)
         labels = list(self.state_labels)
         self.theta_index = labels.index("plant_theta") if "plant_theta" in labels else None
+
+    def rebound(self, blocks: list[ct.InputOutputSystem], name: str) -> CompiledLoop:
+        """The same wiring on other blocks of the same structure (see :func:`compile_blocks`).
+
+        Parameters
+        ----------
+        blocks : list of ct.InputOutputSystem
+            Blocks with the names, signals, states, kernel kinds and parameter sizes of
+            the ones this loop was compiled from, in the same order.
+        name : str
+            The new loop's name.
+
+        Returns
+        -------
+        CompiledLoop
+        """
+        new = object.__new__(CompiledLoop)
+        new.__dict__.update(self.__dict__)
+        new.diagram_name = name
+        new._bind(list(blocks))
+        return new
 
     # ------------------------------------------------------------------ evaluation
     def python_source_values(self, t: float) -> NDArray[np.float64]:
@@ -750,6 +792,77 @@ def compile_loop(
     return CompiledLoop(diagram).system(name)
 
 
+#: wiring already compiled, by structure (see :func:`compile_blocks`); bounded
+_WIRING: dict[tuple, CompiledLoop] = {}
+_WIRING_MAX = 64
+
+
+def _structure(blocks, inputs, outputs) -> tuple:
+    """What a diagram's wiring depends on: every block's name, signals, states and
+    kernel layout, and the diagram's inputs and outputs (connection is by name)."""
+    parts = []
+    for blk in blocks:
+        kern = getattr(blk, "kernel", None)
+        layout = None
+        if kern is not None:
+            ft = kern.feedthrough
+            ft = tuple(ft) if isinstance(ft, (list, tuple, np.ndarray)) else ft
+            layout = (int(kern.kind), int(np.size(kern.params)), int(kern.nwork), ft)
+        parts.append(
+            (
+                blk.name,
+                tuple(blk.input_labels),
+                tuple(blk.output_labels),
+                tuple(blk.state_labels),
+                layout,
+            )
+        )
+    return tuple(parts), tuple(inputs), tuple(outputs)
+
+
+def compile_blocks(
+    blocks: Iterable[ct.InputOutputSystem],
+    *,
+    inputs: Iterable[str],
+    outputs: Iterable[str],
+    name: str = "auv",
+) -> ct.NonlinearIOSystem:
+    """``compile_loop(checked_interconnect(blocks, ...))``, the wiring reused by structure.
+
+    The first diagram of a structure (block names, signals, states, kernel kinds and
+    parameter sizes, the inputs and outputs) is built with
+    :func:`auvblocks.sim.diagram.checked_interconnect` and compiled; later blocks of
+    the same structure -- other parameters, another fault time, another vehicle --
+    reuse that program and bring only their parameters. The result is the same as
+    compiling their own diagram (tested), without building it: this is what keeps a
+    campaign's per-case set-up short.
+
+    Parameters
+    ----------
+    blocks : iterable of ct.InputOutputSystem
+        The blocks, connected by signal name.
+    inputs, outputs : iterable of str
+        The diagram's external inputs and outputs.
+    name : str
+        System name.
+
+    Returns
+    -------
+    ct.NonlinearIOSystem
+        As :func:`compile_loop`.
+    """
+    blocks, inputs, outputs = list(blocks), list(inputs), list(outputs)
+    key = _structure(blocks, inputs, outputs)
+    known = _WIRING.get(key)
+    if known is not None:
+        return known.rebound(blocks, name).system(name)
+    loop = CompiledLoop(checked_interconnect(blocks, inputs=inputs, outputs=outputs, name=name))
+    if len(_WIRING) >= _WIRING_MAX:
+        _WIRING.pop(next(iter(_WIRING)))
+    _WIRING[key] = loop
+    return loop.system(name)
+
+
 def compiled_closed_loop(
     options: LoopOptions | None = None, *, name: str = "auv", **fields: Any
 ) -> ct.NonlinearIOSystem:
@@ -768,4 +881,7 @@ def compiled_closed_loop(
     -------
     ct.NonlinearIOSystem
     """
-    return compile_loop(closed_loop(options, name=name, **fields))
+    opts = loop_options(options, **fields)
+    return compile_blocks(
+        diagram_blocks(opts).values(), inputs=DELTA, outputs=diagram_outputs(opts), name=name
+    )

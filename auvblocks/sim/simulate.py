@@ -36,7 +36,7 @@ from .._checks import choice, real
 from ..blocks.controllers import CONTROLLERS
 from ..exceptions import AuvblocksError, ParameterError, SimulationError, SingularityError
 from ..model.gnc import PITCH_SINGULARITY_TOL
-from .compiled import CompiledLoop, compile_loop
+from .compiled import CompiledLoop, compiled_closed_loop
 from .diagram import closed_loop
 from .integrate import STATUS_MAX_WORK, integrate_loop
 from .metrics import (
@@ -293,8 +293,9 @@ class Scenario(LoopOptions):
         ct.NonlinearIOSystem
         """
         path = self.path if path is None else choice(path, "path", PATHS)
-        diagram = closed_loop(self, name=self.name)
-        return compile_loop(diagram) if path == "compiled" else diagram
+        if path == "compiled":
+            return compiled_closed_loop(self, name=self.name)
+        return closed_loop(self, name=self.name)
 
     def initial_state(self, system: ct.NonlinearIOSystem) -> NDArray[np.float64]:
         """The state the run starts from: at rest, or in level flight at ``speed``.
@@ -745,7 +746,10 @@ def simulate(
             t, X, sizes, nfev = _integrate(fallback, sys, compiled, disturbance, events, start)
     else:
         t, X, sizes, nfev = _integrate(scenario, sys, compiled, disturbance, events, start)
-    U = np.stack([np.asarray(disturbance(tk), dtype=float) for tk in t], axis=1)
+    if own_disturbance:
+        U = np.stack([np.asarray(disturbance(tk), dtype=float) for tk in t], axis=1)
+    else:
+        U = np.zeros((sys.ninputs, t.size))
     # At an event the response holds two samples: the one that ends a segment must see
     # that segment's signals (the left limit) and the one that starts the next its
     # post-event signals: outputs are evaluated with the time nudged into the segment
