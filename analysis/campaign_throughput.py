@@ -1,8 +1,8 @@
 """Campaign throughput and worker memory of ``auvblocks.campaign.sweep`` on this machine.
 
-Runs paper-length (300 s) fault scenarios through :func:`auvblocks.campaign.sweep.sweep`
-on local processes and on a ``distributed.LocalCluster`` with one and with two
-workers, and prints scenarios per minute, the 2-worker / 1-worker Dask ratio and
+Runs paper-length (300 s) fault scenarios through :func:`auvblocks.campaign.sweep`
+on local processes and on a ``distributed.LocalCluster``, each with one and with
+two workers, and prints scenarios per minute, the 2-worker / 1-worker ratios and
 the peak RSS each worker reached. Not a test: numbers depend on the machine.
 
     python analysis/campaign_throughput.py [--quick] [--controller baseline]
@@ -16,7 +16,7 @@ import json
 import time
 from pathlib import Path
 
-from auvblocks.campaign.sweep import monte_carlo, sweep
+from auvblocks.campaign import monte_carlo, sweep
 
 OUT = Path(__file__).parent / "out"
 
@@ -29,12 +29,12 @@ def _cases(controller: str, n: int) -> list[dict]:
     )[:n]
 
 
-def _timed(cases, executor=None, workers=None, save_as: str | None = None) -> dict:
+def _timed(cases, executor=None, workers=None, save_as: Path | None = None) -> dict:
     start = time.perf_counter()
     df = sweep(cases, executor, progress=False, max_workers=workers)
     wall = time.perf_counter() - start
     if save_as:
-        df.to_csv(OUT / save_as)
+        df.to_csv(save_as)
     # peak RSS of each worker after its first, middle and last tenth of the campaign
     tenth = max(1, len(df) // 10)
     rss = {
@@ -68,7 +68,7 @@ def _dask(cases, n_workers: int) -> dict:
         ) as cluster,
         Client(cluster) as client,
     ):
-        client.run(lambda: __import__("auvblocks.campaign.sweep"))  # warm the imports
+        client.run(lambda: __import__("auvblocks.campaign"))  # warm the imports
         return _timed(cases, client.get_executor())
 
 
@@ -98,12 +98,17 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--json", type=Path, default=OUT / "campaign_throughput.json")
     args = p.parse_args(argv)
     n = 6 if args.quick else args.cases
-    OUT.mkdir(parents=True, exist_ok=True)
+    out = args.json.parent
+    out.mkdir(parents=True, exist_ok=True)
     results = {"commit": _commit()}
     for controller in args.controller or ["baseline", "proposed"]:
         cases = _cases(controller, n)
         sweep(cases[:2], progress=False)  # numba caches, imports
-        r = {"local_2proc": _timed(cases, workers=2, save_as=f"throughput_{controller}.csv")}
+        r = {
+            "local_1proc": _timed(cases, workers=1),
+            "local_2proc": _timed(cases, workers=2, save_as=out / f"throughput_{controller}.csv"),
+        }
+        r["local_ratio_2_over_1"] = r["local_2proc"]["per_minute"] / r["local_1proc"]["per_minute"]
         if not args.no_dask:
             few = cases[:6] if args.quick else cases[: args.dask_cases]
             r["dask_1worker"] = _dask(few, 1)

@@ -78,3 +78,22 @@ def test_solver_study_quick(tmp_path):
 def test_campaign_study_quick(script, tmp_path):
     _run([script, "--quick", "--out", str(tmp_path)], tmp_path)
     assert any(tmp_path.iterdir())
+
+
+@pytest.mark.slow
+def test_campaign_throughput_quick(tmp_path):
+    out = tmp_path / "throughput.json"
+    _run(
+        [
+            "analysis/campaign_throughput.py",
+            "--quick",
+            "--controller",
+            "baseline",
+            "--json",
+            str(out),
+        ],
+        tmp_path,
+    )
+    got = json.loads(out.read_text())["baseline"]
+    for where in ("local_1proc", "local_2proc", "dask_1worker", "dask_2worker"):
+        assert got[where]["cases"] == 6 and got[where]["failed"] == 0, where

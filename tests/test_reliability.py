@@ -401,3 +401,24 @@ def test_errors_are_auvblocks_errors():
     for cls in (ParameterError, SimulationError):
         assert issubclass(cls, AuvblocksError)
     assert isinstance(Gains, type)
+
+
+@pytest.mark.parametrize(
+    ("method", "path"), [("Radau", "compiled"), ("BDF", "compiled"), ("radau5", "diagram")]
+)
+def test_a_diverging_loop_on_the_scipy_paths_is_a_simulation_error(method, path):
+    """Found by the fuzz suite: 1000x faster thrusters with the proposed law overflow at
+    t ~ 0.027 s. scipy's Radau then failed in its LU with ValueError (NaN Jacobian) and the
+    diagram path with python-control's RuntimeError ("algebraic loop detected")."""
+    base = paper_vehicle()
+    fast = dataclasses.replace(base, thruster_tf=tuple(1e-3 * np.asarray(base.thruster_tf)))
+    sc = Scenario(
+        controller="proposed",
+        actuator_model="saturate_then_filter",
+        duration=2.0,
+        vehicle=fast,
+        solver=SolverOptions(method=method, rtol=1e-3, atol=1e-2, wall_time_limit=30.0),
+        path=path,
+    )
+    with pytest.raises(SimulationError, match=r"non-finite at t = 0\.02"):
+        simulate(sc)

@@ -451,6 +451,10 @@ class ScenarioResponse(ct.TimeResponseData):
         return detection_metrics(self)
 
 
+class _NonFiniteError(Exception):
+    """The solver reached a non-finite state or signal (turned into a SimulationError)."""
+
+
 class _WorkLimitError(Exception):
     """Raised inside the right-hand side when a run exceeds its work budget."""
 
@@ -543,18 +547,39 @@ def _segment_rhs(sys, compiled, b, disturbance, theta_index, budget):
         b_minus = float(np.nextafter(b, -np.inf))
 
         def g(t, x):
-            return sys.dynamics(t if t < b else b_minus, x, disturbance(t))
+            try:
+                return sys.dynamics(t if t < b else b_minus, x, disturbance(t))
+            except RuntimeError as exc:  # python-control's name for a non-finite signal
+                if "algebraic loop" not in str(exc):
+                    raise
+                raise _NonFiniteError(
+                    f"a block's signal became non-finite at t = {t:.9g} s (the loop diverged)"
+                ) from None
 
     spend = budget.spend
+    labels = list(sys.state_labels)
 
     def f(t, x):
         spend(t)
+        if not np.isfinite(x).all():
+            i = int(np.argmax(~np.isfinite(x)))
+            raise _NonFiniteError(
+                f"the state became non-finite at t = {t:.9g} s, state {labels[i]!r}: the "
+                "loop diverged (or a block produced NaN)"
+            )
         if theta_index is not None and abs(cos(x[theta_index])) < tol:
             raise SingularityError(
                 f"block 'plant' at t = {t:.9g} s: zyx Euler kinematics are singular at "
                 f"theta = {math.degrees(x[theta_index]):.6g} deg"
             )
-        return g(t, x)
+        dx = g(t, x)
+        if not np.isfinite(dx).all():
+            i = int(np.argmax(~np.isfinite(dx)))
+            raise _NonFiniteError(
+                f"the derivative of state {labels[i]!r} became non-finite at t = {t:.9g} s "
+                "(the loop diverged, or a block overflowed)"
+            )
+        return dx
 
     return f
 
@@ -642,6 +667,8 @@ def _integrate(scenario, sys, compiled, disturbance, events, start):
                 f"scenario {scenario.name!r}: stopped at t = {budget.t:.6g} s "
                 f"({100 * done:.1f} % of the horizon) after {exc}"
             ) from None
+        except _NonFiniteError as exc:
+            raise SimulationError(f"scenario {scenario.name!r}: {exc}") from None
         except ParameterError:
             raise
         except AuvblocksError as exc:
