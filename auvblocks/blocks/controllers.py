@@ -270,11 +270,12 @@ def controller_parameters(
 
 @_k.jit
 def controller_output(t, x, u, p, w, y):
-    """tau_c of Eq. 3 or Eq. 30; leaves s in w[0:6] for :func:`controller_update`."""
+    """tau_c of Eq. 3 or Eq. 30 into y; leaves s in w[0:6] for :func:`controller_update`
+    (w[6:] is the law's work vector: nothing is allocated)."""
     M = p[0:36].reshape((6, 6))
     coriolis = int(p[66])
     if p[68] > 0.5:
-        tau_c, s = _k.saturation_aware_law(
+        _k.saturation_aware_law_into(
             u[0:6],
             u[6:12],
             u[12:18],
@@ -294,9 +295,12 @@ def controller_output(t, x, u, p, w, y):
             p[72:75],
             p[75],
             p[76],
+            y[0:6],
+            w[0:6],
+            w[6:],
         )
     else:
-        tau_c, s = _k.pid_law(
+        _k.pid_law_into(
             u[0:6],
             u[6:12],
             u[12:18],
@@ -310,10 +314,10 @@ def controller_output(t, x, u, p, w, y):
             p[54:60],
             p[60:66],
             coriolis,
+            y[0:6],
+            w[0:6],
+            w[6:],
         )
-    for i in range(6):
-        y[i] = tau_c[i]
-        w[i] = s[i]
 
 
 @_k.jit
@@ -325,7 +329,13 @@ def controller_update(t, x, u, p, w, dx):
 
 def _controller(vehicle, gains, coriolis, proposed, name):
     params = controller_parameters(vehicle, gains, coriolis, proposed)
-    kernel = BlockKernel(Kind.CONTROLLER, params, controller_output, controller_update, nwork=6)
+    kernel = BlockKernel(
+        Kind.CONTROLLER,
+        params,
+        controller_output,
+        controller_update,
+        nwork=6 + _k.PID_WORK,
+    )
     inputs = _IN + list(OUTPUTS + RATES) if proposed else _IN
     return kernel_system(kernel, inputs=inputs, outputs=TAUC, states=_DELTA_HAT, name=name)
 

@@ -166,6 +166,7 @@ def fossen_plant(
         plant_parameters(vehicle, coriolis, restoring),
         plant_output,
         plant_update,
+        nwork=_k.FOSSEN_WORK,
         feedthrough=False,
     )
     return kernel_system(
@@ -213,8 +214,8 @@ def plant_output(t, x, u, p, w, y):
 
 @_k.jit
 def plant_update(t, x, u, p, w, dx):
-    """Eqs. 1-2 with the parameters of :func:`plant_parameters`."""
-    eta_dot, nu_dot = _k.fossen_rhs(
+    """Eqs. 1-2 with the parameters of :func:`plant_parameters`, into dx (w: work vector)."""
+    _k.fossen_rhs_into(
         x[0:6],
         x[6:12],
         u[0:6],
@@ -229,7 +230,7 @@ def plant_update(t, x, u, p, w, dx):
         p[87],
         p[88:91],
         p[91:94],
+        dx[0:6],
+        dx[6:12],
+        w,
     )
-    for i in range(6):
-        dx[i] = eta_dot[i]
-        dx[6 + i] = nu_dot[i]

@@ -70,6 +70,12 @@ __all__ = [
     "actuator_mode_output",
     "actuator_forces",
     "allocate",
+    "attitude_into",
+    "pid_law_into",
+    "saturation_aware_law_into",
+    "fossen_rhs_into",
+    "PID_WORK",
+    "FOSSEN_WORK",
 ]
 
 
@@ -83,19 +89,6 @@ def _mv(A: Array, x: Array) -> Array:
         for j in range(m):
             acc += A[i, j] * x[j]
         out[i] = acc
-    return out
-
-
-@jit
-def _mtv(A: Array, x: Array) -> Array:
-    """A.T @ x for a small dense matrix."""
-    n, m = A.shape
-    out = np.zeros(m)
-    for j in range(m):
-        acc = 0.0
-        for i in range(n):
-            acc += A[i, j] * x[i]
-        out[j] = acc
     return out
 
 
@@ -452,13 +445,364 @@ def fossen_rhs(
     nu_dot : (6,) ndarray
         [m/s^2, rad/s^2].
     """
-    Jm = J(eta)
-    force = tau + _mtv(Jm, Delta) - damping_force(D_lin, D_quad, nu, nu)
+    eta_dot, nu_dot = np.empty(6), np.empty(6)
+    fossen_rhs_into(
+        eta,
+        nu,
+        tau,
+        Delta,
+        M,
+        M_inv,
+        D_lin,
+        D_quad,
+        coriolis,
+        restoring,
+        W,
+        B,
+        r_bg,
+        r_bb,
+        eta_dot,
+        nu_dot,
+        np.empty(FOSSEN_WORK),
+    )
+    return eta_dot, nu_dot
+
+
+# --------------------------------------------------------------------------- in place
+# Allocation-free forms of the hot kernels: they write into their output arguments
+# and use a caller's work vector ``w`` (a block's scratch), so an evaluation of the
+# closed loop allocates nothing. J(eta) is never formed: its two 3 x 3 blocks (R and
+# T, and T^-1) are kept in w[0:27] by :func:`attitude_into` and applied block by
+# block. :func:`pid_law`, :func:`saturation_aware_law` and :func:`fossen_rhs` are
+# these with allocated outputs; the tests hold both to the matrix forms of
+# :mod:`auvblocks.model.gnc`.
+
+#: work entries that :func:`pid_law_into` and :func:`saturation_aware_law_into` need
+PID_WORK = 69
+#: work entries that :func:`fossen_rhs_into` needs
+FOSSEN_WORK = 39
+
+
+@jit
+def attitude_into(phi: float, theta: float, psi: float, c: Array) -> None:
+    """The attitude blocks of J(eta), row-major into ``c``.
+
+    Parameters
+    ----------
+    phi, theta, psi : float
+        Roll, pitch, yaw [rad]; cos(theta) != 0.
+    c : (>= 27,) ndarray
+        Output: R (Fossen's Rzyx) in c[0:9], T (Tzyx) in c[9:18], T^-1 in c[18:27].
+    """
+    cphi, sphi = np.cos(phi), np.sin(phi)
+    cth, sth = np.cos(theta), np.sin(theta)
+    cpsi, spsi = np.cos(psi), np.sin(psi)
+    c[0] = cpsi * cth
+    c[1] = -spsi * cphi + cpsi * sth * sphi
+    c[2] = spsi * sphi + cpsi * cphi * sth
+    c[3] = spsi * cth
+    c[4] = cpsi * cphi + sphi * sth * spsi
+    c[5] = -cpsi * sphi + sth * spsi * cphi
+    c[6] = -sth
+    c[7] = cth * sphi
+    c[8] = cth * cphi
+    tth = sth / cth
+    c[9], c[10], c[11] = 1.0, sphi * tth, cphi * tth
+    c[12], c[13], c[14] = 0.0, cphi, -sphi
+    c[15], c[16], c[17] = 0.0, sphi / cth, cphi / cth
+    c[18], c[19], c[20] = 1.0, 0.0, -sth
+    c[21], c[22], c[23] = 0.0, cphi, cth * sphi
+    c[24], c[25], c[26] = 0.0, -sphi, cth * cphi
+
+
+@jit
+def _block_mul(c, t0, ta, tb, v, out):
+    """out = blkdiag(A, B) v with A = R (c[0:9]) and B = c[t0:t0+9], each transposed
+    if ``ta`` / ``tb``."""
+    for i in range(3):
+        a = 0.0
+        b = 0.0
+        for j in range(3):
+            a += (c[3 * j + i] if ta else c[3 * i + j]) * v[j]
+            b += (c[t0 + 3 * j + i] if tb else c[t0 + 3 * i + j]) * v[3 + j]
+        out[i] = a
+        out[3 + i] = b
+
+
+@jit
+def _j_inv_dot_mul(c, eta, nu, v, out):
+    """out = (d/dt J(eta)^-1) v along eta_dot = J nu (as :func:`J_inv_dot`)."""
+    phi, theta = eta[3], eta[4]
+    p, q, r = nu[3], nu[4], nu[5]
+    phid = c[9] * p + c[10] * q + c[11] * r
+    thd = c[13] * q + c[14] * r
+    cphi, sphi = np.cos(phi), np.sin(phi)
+    cth, sth = np.cos(theta), np.sin(theta)
+    # -S(omega) R^T v1 = -(omega x R^T v1)
+    a0 = c[0] * v[0] + c[3] * v[1] + c[6] * v[2]
+    a1 = c[1] * v[0] + c[4] * v[1] + c[7] * v[2]
+    a2 = c[2] * v[0] + c[5] * v[1] + c[8] * v[2]
+    out[0] = -(q * a2 - r * a1)
+    out[1] = -(r * a0 - p * a2)
+    out[2] = -(p * a1 - q * a0)
+    out[3] = -cth * thd * v[5]
+    out[4] = -sphi * phid * v[4] + (-sth * sphi * thd + cth * cphi * phid) * v[5]
+    out[5] = -cphi * phid * v[4] + (-sth * cphi * thd - cth * sphi * phid) * v[5]
+
+
+@jit
+def pid_law_into(
+    eta: Array,
+    nu: Array,
+    eta_d: Array,
+    eta_d_dot: Array,
+    eta_d_ddot: Array,
+    Delta_hat: Array,
+    M: Array,
+    D_lin: Array,
+    D_quad: Array,
+    Kp: Array,
+    Lam: Array,
+    Kd: Array,
+    coriolis: int,
+    tau_c: Array,
+    s: Array,
+    w: Array,
+) -> None:
+    """The model-based PID law of Eq. 3 (:func:`pid_law`), allocation-free.
+
+    Parameters
+    ----------
+    eta : (6,) ndarray
+        Position and attitude [m, rad].
+    nu : (6,) ndarray
+        Body velocity [m/s, rad/s].
+    eta_d, eta_d_dot, eta_d_ddot : (6,) ndarray
+        Reference and its first two time derivatives [m, rad; /s; /s^2].
+    Delta_hat : (6,) ndarray
+        Disturbance estimate [N, N m] (Eq. 4).
+    M : (6, 6) ndarray
+        Mass matrix [kg, kg m, kg m^2].
+    D_lin, D_quad : (6,) ndarray
+        Linear [N s/m] and quadratic [N s^2/m^2] damping.
+    Kp, Lam, Kd : (6,) ndarray
+        Diagonals of the proportional, Lambda [1/s] and derivative gain matrices.
+    coriolis : int
+        1 to include C(nu) nu_r (Fossen's m2c), 0 for C = 0 (Table 2).
+    tau_c : (6,) ndarray
+        Output: commanded generalised force [N, N m].
+    s : (6,) ndarray
+        Output: sliding variable eta_t_dot + Lambda eta_t [m/s, rad/s].
+    w : (>= PID_WORK,) ndarray
+        Work vector, overwritten; afterwards w[0:27] holds :func:`attitude_into`'s blocks.
+    """
+    c = w[0:27]
+    eta_t = w[27:33]
+    eta_t_dot = w[33:39]
+    eta_r_dot = w[39:45]
+    nu_r = w[45:51]
+    nu_r_dot = w[51:57]
+    a = w[57:63]
+    b = w[63:69]
+    attitude_into(eta[3], eta[4], eta[5], c)
+    _block_mul(c, 9, False, False, nu, a)  # J nu
+    for i in range(6):
+        eta_t[i] = eta[i] - eta_d[i]
+        eta_t_dot[i] = a[i] - eta_d_dot[i]
+        eta_r_dot[i] = eta_d_dot[i] - Lam[i] * eta_t[i]
+        s[i] = eta_t_dot[i] + Lam[i] * eta_t[i]
+        b[i] = eta_d_ddot[i] - Lam[i] * eta_t_dot[i]
+    _block_mul(c, 18, True, False, eta_r_dot, nu_r)  # J^-1 = blkdiag(R^T, T^-1)
+    _block_mul(c, 18, True, False, b, a)
+    _j_inv_dot_mul(c, eta, nu, eta_r_dot, nu_r_dot)
+    for i in range(6):
+        nu_r_dot[i] += a[i]
+    for i in range(6):
+        acc = 0.0
+        for j in range(6):
+            acc += M[i, j] * nu_r_dot[j]
+        tau_c[i] = acc + (D_lin[i] + D_quad[i] * abs(nu[i])) * nu_r[i]
     if coriolis != 0:
-        force = force - _mv(m2c(M, nu), nu)
+        Cm = m2c(M, nu)
+        for i in range(6):
+            acc = 0.0
+            for j in range(6):
+                acc += Cm[i, j] * nu_r[j]
+            tau_c[i] += acc
+    for i in range(6):
+        b[i] = Kp[i] * eta_t[i] + Kd[i] * s[i] + Delta_hat[i]
+    _block_mul(c, 9, True, True, b, a)  # J^T
+    for i in range(6):
+        tau_c[i] -= a[i]
+
+
+@jit
+def saturation_aware_law_into(
+    eta: Array,
+    nu: Array,
+    eta_d: Array,
+    eta_d_dot: Array,
+    eta_d_ddot: Array,
+    Delta_hat: Array,
+    F: Array,
+    F_dot: Array,
+    M: Array,
+    D_lin: Array,
+    D_quad: Array,
+    Kp: Array,
+    Lam: Array,
+    Kd: Array,
+    coriolis: int,
+    limits: Array,
+    k: Array,
+    lam: float,
+    eps: float,
+    tau_c: Array,
+    s: Array,
+    w: Array,
+) -> None:
+    """The saturation-aware law of Eq. 30 (:func:`saturation_aware_law`), allocation-free.
+
+    Parameters
+    ----------
+    eta : (6,) ndarray
+        Position and attitude [m, rad].
+    nu : (6,) ndarray
+        Body velocity [m/s, rad/s].
+    eta_d, eta_d_dot, eta_d_ddot : (6,) ndarray
+        Reference and its first two time derivatives [m, rad; /s; /s^2].
+    Delta_hat : (6,) ndarray
+        Disturbance estimate [N, N m] (Eq. 4).
+    F, F_dot : (3,) ndarray
+        Actuator outputs [N, N, N m] and rates [N/s, N/s, N m/s].
+    M : (6, 6) ndarray
+        Mass matrix [kg, kg m, kg m^2].
+    D_lin, D_quad : (6,) ndarray
+        Linear [N s/m] and quadratic [N s^2/m^2] damping.
+    Kp, Lam, Kd : (6,) ndarray
+        Diagonals of the proportional, Lambda [1/s] and derivative gain matrices.
+    coriolis : int
+        1 to include C(nu) nu_r (Fossen's m2c), 0 for C = 0 (Table 2).
+    limits : (3,) ndarray
+        Actuator limits [N, N, N m].
+    k : (3,) ndarray
+        Saturation weights k_f, k_a, k_y.
+    lam : float
+        Sensitivity lambda [1/N^2].
+    eps : float
+        Regularisation [(m/s)^2].
+    tau_c : (6,) ndarray
+        Output: commanded generalised force [N, N m].
+    s : (6,) ndarray
+        Output: sliding variable eta_t_dot + Lambda eta_t [m/s, rad/s].
+    w : (>= PID_WORK,) ndarray
+        Work vector, overwritten; afterwards w[0:27] holds :func:`attitude_into`'s blocks.
+    """
+    pid_law_into(
+        eta,
+        nu,
+        eta_d,
+        eta_d_dot,
+        eta_d_ddot,
+        Delta_hat,
+        M,
+        D_lin,
+        D_quad,
+        Kp,
+        Lam,
+        Kd,
+        coriolis,
+        tau_c,
+        s,
+        w,
+    )
+    sigma = saturation_sum(F, F_dot, limits, k, lam)
+    ss = 0.0
+    for i in range(6):
+        ss += s[i] * s[i]
+    g = sigma / (ss + eps)
+    b = w[63:69]
+    a = w[57:63]
+    for i in range(6):
+        b[i] = s[i] * g
+    _block_mul(w, 9, True, True, b, a)  # J^T, with R and T still in w[0:27]
+    for i in range(6):
+        tau_c[i] -= a[i]
+
+
+@jit
+def fossen_rhs_into(
+    eta: Array,
+    nu: Array,
+    tau: Array,
+    Delta: Array,
+    M: Array,
+    M_inv: Array,
+    D_lin: Array,
+    D_quad: Array,
+    coriolis: int,
+    restoring: int,
+    W: float,
+    B: float,
+    r_bg: Array,
+    r_bb: Array,
+    eta_dot: Array,
+    nu_dot: Array,
+    w: Array,
+) -> None:
+    """The plant dynamics of Eq. 1 (:func:`fossen_rhs`), allocation-free.
+
+    Parameters
+    ----------
+    eta : (6,) ndarray
+        Position and attitude [m, rad].
+    nu : (6,) ndarray
+        Body velocity [m/s, rad/s].
+    tau : (6,) ndarray
+        Generalised actuator force on the hull [N, N m].
+    Delta : (6,) ndarray
+        Inertial-frame disturbance [N, N m].
+    M, M_inv : (6, 6) ndarray
+        Mass matrix and its inverse [kg, kg m, kg m^2].
+    D_lin, D_quad : (6,) ndarray
+        Linear [N s/m] and quadratic [N s^2/m^2] damping.
+    coriolis, restoring : int
+        0: the term is zero (Table 2); 1: Fossen's m2c / gvect.
+    W, B : float
+        Weight and buoyancy [N] (used when ``restoring``).
+    r_bg, r_bb : (3,) ndarray
+        Centres of gravity and buoyancy [m] (used when ``restoring``).
+    eta_dot : (6,) ndarray
+        Output: [m/s, rad/s].
+    nu_dot : (6,) ndarray
+        Output: [m/s^2, rad/s^2].
+    w : (>= FOSSEN_WORK,) ndarray
+        Work vector, overwritten.
+    """
+    c = w[0:27]
+    force = w[27:33]
+    a = w[33:39]
+    attitude_into(eta[3], eta[4], eta[5], c)
+    _block_mul(c, 9, True, True, Delta, a)  # J^T Delta
+    for i in range(6):
+        force[i] = tau[i] + a[i] - (D_lin[i] + D_quad[i] * abs(nu[i])) * nu[i]
+    if coriolis != 0:
+        Cm = m2c(M, nu)
+        for i in range(6):
+            acc = 0.0
+            for j in range(6):
+                acc += Cm[i, j] * nu[j]
+            force[i] -= acc
     if restoring != 0:
-        force = force - gvect(W, B, eta[4], eta[3], r_bg, r_bb)
-    return _mv(Jm, nu), _mv(M_inv, force)
+        g = gvect(W, B, eta[4], eta[3], r_bg, r_bb)
+        for i in range(6):
+            force[i] -= g[i]
+    _block_mul(c, 9, False, False, nu, eta_dot)
+    for i in range(6):
+        acc = 0.0
+        for j in range(6):
+            acc += M_inv[i, j] * force[j]
+        nu_dot[i] = acc
 
 
 @jit
@@ -505,19 +849,25 @@ def pid_law(
     s : (6,) ndarray
         Sliding variable eta_t_dot + Lambda eta_t [m/s, rad/s].
     """
-    Jm = J(eta)
-    Ji = J_inv(eta)
-    Jid = J_inv_dot(eta, nu)
-    eta_t = eta - eta_d
-    eta_t_dot = _mv(Jm, nu) - eta_d_dot
-    eta_r_dot = eta_d_dot - Lam * eta_t
-    nu_r = _mv(Ji, eta_r_dot)
-    nu_r_dot = _mv(Jid, eta_r_dot) + _mv(Ji, eta_d_ddot - Lam * eta_t_dot)
-    s = eta_t_dot + Lam * eta_t
-    tau_c = _mv(M, nu_r_dot) + damping_force(D_lin, D_quad, nu, nu_r)
-    if coriolis != 0:
-        tau_c = tau_c + _mv(m2c(M, nu), nu_r)
-    tau_c = tau_c - _mtv(Jm, Kp * eta_t + Kd * s + Delta_hat)
+    tau_c, s, w = np.empty(6), np.empty(6), np.empty(PID_WORK)
+    pid_law_into(
+        eta,
+        nu,
+        eta_d,
+        eta_d_dot,
+        eta_d_ddot,
+        Delta_hat,
+        M,
+        D_lin,
+        D_quad,
+        Kp,
+        Lam,
+        Kd,
+        coriolis,
+        tau_c,
+        s,
+        w,
+    )
     return tau_c, s
 
 
@@ -630,11 +980,32 @@ def saturation_aware_law(
     s : (6,) ndarray
         Sliding variable [m/s, rad/s].
     """
-    tau_c, s = pid_law(
-        eta, nu, eta_d, eta_d_dot, eta_d_ddot, Delta_hat, M, D_lin, D_quad, Kp, Lam, Kd, coriolis
+    tau_c, s, w = np.empty(6), np.empty(6), np.empty(PID_WORK)
+    saturation_aware_law_into(
+        eta,
+        nu,
+        eta_d,
+        eta_d_dot,
+        eta_d_ddot,
+        Delta_hat,
+        F,
+        F_dot,
+        M,
+        D_lin,
+        D_quad,
+        Kp,
+        Lam,
+        Kd,
+        coriolis,
+        limits,
+        k,
+        lam,
+        eps,
+        tau_c,
+        s,
+        w,
     )
-    sigma = saturation_sum(F, F_dot, limits, k, lam)
-    return tau_c - _mtv(J(eta), saturation_compensation(s, sigma, eps)), s
+    return tau_c, s
 
 
 @jit
