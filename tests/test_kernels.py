@@ -127,3 +127,19 @@ def test_in_place_forms_leave_the_attitude_blocks_in_the_work_vector():
     np.testing.assert_allclose(R, gnc.Rzyx(*eta[3:]), rtol=1e-14, atol=1e-15)
     np.testing.assert_allclose(t_inv @ w[9:18].reshape(3, 3), np.eye(3), atol=1e-12)
     assert np.isfinite(tau).all() and np.isfinite(s).all()
+
+
+def test_sub_is_the_slice_for_every_layout():
+    """kernels.sub (no reference counting) is a[i:j] on contiguous and strided vectors."""
+    import numba
+
+    @numba.njit
+    def total(a, i, j):
+        v = k.sub(a, i, j)
+        return v.shape[0], v.sum(), v[0], v[-1]
+
+    base = np.arange(40.0).reshape(8, 5)
+    for a in (base.reshape(-1), base[:, 2], base[3], base.reshape(-1)[::-3]):
+        for i, j in ((0, 2), (1, len(a)), (2, 3)):
+            n, s, first, last = total(a, i, j)
+            assert (n, s, first, last) == (j - i, a[i:j].sum(), a[i], a[j - 1])

@@ -347,14 +347,14 @@ def allocation_output(t, x, u, p, w, y):
                 y[i] = np.nan
             return
         k = int(d)
-        B = p[_B0 + 6 * k : _B0 + 6 * k + 6].reshape((3, 2))
+        B = _k.sub(p, _B0 + 6 * k, _B0 + 6 * k + 6).reshape((3, 2))
         for i in range(3):
             y[i] = B[i, 0] * u[0] + B[i, 1] * u[1]
         return
     Tk = _effective(p, u)
     tau = np.array([u[0], u[1]])
-    kh = u[3:6]
-    lim = p[3:6]
+    kh = _k.sub(u, 3, 6)
+    lim = _k.sub(p, 3, 6)
     if code == 3:
         P = _pinv_columns(Tk, kh > 0.0)
         for i in range(3):

@@ -593,7 +593,7 @@ def detector_output(t, x, u, p, w, y):
     """k_hat_* (declared, below the threshold p[0] taken as 0) and delta."""
     for i in range(3):
         y[i] = 0.0 if u[i] < p[0] else u[i]
-    y[3] = float(_fault_state(y[0:3]))
+    y[3] = float(_fault_state(_k.sub(y, 0, 3)))
 
 
 def detect(health: ArrayLike) -> int:

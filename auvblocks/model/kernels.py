@@ -1,18 +1,23 @@
 """Compiled kernels: the physics of every block, in one numba-compatible module.
 
-This is where the equations live. The public functions of :mod:`auvblocks.gnc`,
-:mod:`auvblocks.plant`, :mod:`auvblocks.actuators` and
-:mod:`auvblocks.controllers` validate their arguments and call these kernels;
-the block factories call them through those functions, and the fused closed
-loop (:mod:`auvblocks.fused`) calls them directly. So the granular diagram and
-the fused system run the same arithmetic.
+This is where the equations live. The public functions of
+:mod:`auvblocks.model.gnc` and of the block modules (:mod:`auvblocks.blocks.plant`,
+:mod:`~auvblocks.blocks.actuators`, :mod:`~auvblocks.blocks.controllers`, ...)
+validate their arguments and call these kernels; the blocks' own kernels call them
+directly, and so does the compiled loop (:mod:`auvblocks.sim.compiled`), which runs
+the blocks' kernels. So the diagram and the compiled loop run the same arithmetic.
 
 The kernels take plain float64 arrays and scalars (no dataclasses, no strings,
 no argument checks) and never mutate their inputs. They are compiled with
 ``numba.njit(cache=True)``. Set the environment variable ``NUMBA_DISABLE_JIT=1``
 to debug them as Python.
 
-Units and symbols as in :mod:`auvblocks.gnc`; equation numbers are the paper's
+Inside compiled code, :func:`sub` takes a sub-vector without the reference
+counting of a numba slice (an atomic increment and decrement on the parent array,
+about 15 ns, which over the ~200 sub-vectors of one closed-loop evaluation was
+most of its cost); the hot paths use it instead of ``a[i:j]``.
+
+Units and symbols as in :mod:`auvblocks.model.gnc`; equation numbers are the paper's
 (Macatangay et al. 2023) unless marked Fossen.
 """
 
@@ -22,6 +27,9 @@ from collections.abc import Callable
 
 import numba
 import numpy as np
+from numba.core import cgutils, types
+from numba.extending import intrinsic
+from numba.np.arrayobj import make_array, populate_array
 from numpy.typing import NDArray
 
 from ._jitcache import purge_stale_cache
@@ -48,7 +56,65 @@ def jit(func: Callable) -> Callable:
     return numba.njit(cache=True)(func)
 
 
+@intrinsic
+def _borrowed_view(typingctx, arr, start, stop):
+    """a[start:stop] of a 1-D array, sharing its data, with no reference to its owner."""
+    if not (isinstance(arr, types.Array) and arr.ndim == 1):
+        return None
+    sig = arr(arr, types.intp, types.intp)
+
+    def codegen(context, builder, sig, args):
+        base = make_array(sig.args[0])(context, builder, args[0])
+        out = make_array(sig.return_type)(context, builder)
+        stride = builder.extract_value(base.strides, 0)  # bytes; any layout
+        start = builder.gep(
+            builder.bitcast(base.data, cgutils.voidptr_t), [builder.mul(args[1], stride)]
+        )
+        populate_array(
+            out,
+            data=builder.bitcast(start, base.data.type),
+            shape=[builder.sub(args[2], args[1])],
+            strides=[stride],
+            itemsize=base.itemsize,
+            meminfo=None,
+            parent=None,
+        )
+        return out._getvalue()
+
+    return sig, codegen
+
+
+def _sliced(a: Array, i: int, j: int) -> Array:
+    return a[i:j]
+
+
+if numba.config.DISABLE_JIT:
+    sub = _sliced
+else:
+
+    @numba.njit(inline="always")
+    def sub(a: Array, i: int, j: int) -> Array:
+        """``a[i:j]`` for 0 <= i <= j <= len(a), inside compiled code, without reference counting.
+
+        The sub-vector shares ``a``'s memory and does not keep ``a`` alive: use it only
+        while ``a`` is (within the call that holds ``a``; never store or return it).
+
+        Parameters
+        ----------
+        a : (n,) ndarray
+            A 1-D array.
+        i, j : int
+            Bounds, 0 <= i <= j <= n (not checked).
+
+        Returns
+        -------
+        (j - i,) ndarray
+        """
+        return _borrowed_view(a, i, j)
+
+
 __all__ = [
+    "sub",
     "Smtrx",
     "Rzyx",
     "Tzyx",
@@ -596,14 +662,14 @@ def pid_law_into(
     w : (>= PID_WORK,) ndarray
         Work vector, overwritten; afterwards w[0:27] holds :func:`attitude_into`'s blocks.
     """
-    c = w[0:27]
-    eta_t = w[27:33]
-    eta_t_dot = w[33:39]
-    eta_r_dot = w[39:45]
-    nu_r = w[45:51]
-    nu_r_dot = w[51:57]
-    a = w[57:63]
-    b = w[63:69]
+    c = sub(w, 0, 27)
+    eta_t = sub(w, 27, 33)
+    eta_t_dot = sub(w, 33, 39)
+    eta_r_dot = sub(w, 39, 45)
+    nu_r = sub(w, 45, 51)
+    nu_r_dot = sub(w, 51, 57)
+    a = sub(w, 57, 63)
+    b = sub(w, 63, 69)
     attitude_into(eta[3], eta[4], eta[5], c)
     _block_mul(c, 9, False, False, nu, a)  # J nu
     for i in range(6):
@@ -721,8 +787,8 @@ def saturation_aware_law_into(
     for i in range(6):
         ss += s[i] * s[i]
     g = sigma / (ss + eps)
-    b = w[63:69]
-    a = w[57:63]
+    b = sub(w, 63, 69)
+    a = sub(w, 57, 63)
     for i in range(6):
         b[i] = s[i] * g
     _block_mul(w, 9, True, True, b, a)  # J^T, with R and T still in w[0:27]
@@ -779,9 +845,9 @@ def fossen_rhs_into(
     w : (>= FOSSEN_WORK,) ndarray
         Work vector, overwritten.
     """
-    c = w[0:27]
-    force = w[27:33]
-    a = w[33:39]
+    c = sub(w, 0, 27)
+    force = sub(w, 27, 33)
+    a = sub(w, 33, 39)
     attitude_into(eta[3], eta[4], eta[5], c)
     _block_mul(c, 9, True, True, Delta, a)  # J^T Delta
     for i in range(6):

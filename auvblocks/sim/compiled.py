@@ -164,18 +164,18 @@ def loop_eval(
         Filled with the loop's outputs, unless empty.
     """
     nb, nsig, next_, nu = prog[0], prog[1], prog[2], prog[3]
-    h = prog[4:_NHEAD]
-    order = prog[h[0] : h[0] + nb]
-    kind = prog[h[1] : h[1] + nb]
-    xo = prog[h[2] : h[2] + nb + 1]
-    uo = prog[h[3] : h[3] + nb + 1]
-    yo = prog[h[4] : h[4] + nb + 1]
-    po = prog[h[5] : h[5] + nb + 1]
-    wo = prog[h[6] : h[6] + nb + 1]
-    in_ptr = prog[h[7] : h[7] + nu + 1]
-    in_src = prog[h[8] : h[9]]
-    out_ptr = prog[h[9] : h[10]]
-    out_src = prog[h[10] : h[11]]
+    h = _k.sub(prog, 4, _NHEAD)
+    order = _k.sub(prog, h[0], h[0] + nb)
+    kind = _k.sub(prog, h[1], h[1] + nb)
+    xo = _k.sub(prog, h[2], h[2] + nb + 1)
+    uo = _k.sub(prog, h[3], h[3] + nb + 1)
+    yo = _k.sub(prog, h[4], h[4] + nb + 1)
+    po = _k.sub(prog, h[5], h[5] + nb + 1)
+    wo = _k.sub(prog, h[6], h[6] + nb + 1)
+    in_ptr = _k.sub(prog, h[7], h[7] + nu + 1)
+    in_src = _k.sub(prog, h[8], h[9])
+    out_ptr = _k.sub(prog, h[9], h[10])
+    out_src = _k.sub(prog, h[10], h[11])
     gin = prog[h[11] + 1]
     gout = gin + in_ptr[nu]
     ubase = nsig + next_
@@ -189,11 +189,11 @@ def loop_eval(
         _output(
             kind[b],
             t,
-            x[xo[b] : xo[b + 1]],
-            wk[ubase + uo[b] : ubase + uo[b + 1]],
-            fdata[po[b] : po[b + 1]],
-            scr[wo[b] : wo[b + 1]],
-            wk[yo[b] : yo[b + 1]],
+            _k.sub(x, xo[b], xo[b + 1]),
+            _k.sub(wk, ubase + uo[b], ubase + uo[b + 1]),
+            _k.sub(fdata, po[b], po[b + 1]),
+            _k.sub(scr, wo[b], wo[b + 1]),
+            _k.sub(wk, yo[b], yo[b + 1]),
         )
     if dx.shape[0] > 0:
         # inputs of blocks without feed-through were gathered before their sources ran
@@ -203,11 +203,11 @@ def loop_eval(
             _update(
                 kind[b],
                 t,
-                x[xo[b] : xo[b + 1]],
-                wk[ubase + uo[b] : ubase + uo[b + 1]],
-                fdata[po[b] : po[b + 1]],
-                scr[wo[b] : wo[b + 1]],
-                dx[xo[b] : xo[b + 1]],
+                _k.sub(x, xo[b], xo[b + 1]),
+                _k.sub(wk, ubase + uo[b], ubase + uo[b + 1]),
+                _k.sub(fdata, po[b], po[b + 1]),
+                _k.sub(scr, wo[b], wo[b + 1]),
+                _k.sub(dx, xo[b], xo[b + 1]),
             )
     if y.shape[0] > 0:
         for i in range(y.shape[0]):
