@@ -1,15 +1,15 @@
-"""Monte Carlo over +-20 % model uncertainty: settling time and peak pitch error.
+"""Monte Carlo over +-20 % plant uncertainty: settling time and peak pitch error.
 
-Each sample multiplies the mass matrix M and the linear and quadratic damping
-D_lin, D_quad of Table 2 by its own factor drawn uniformly from [0.8, 1.2]
-(seeded), and runs both controllers on both paper fault cases (aft thruster at
-50 s, control surface at 25 s) on that same vehicle: a paired comparison.
+Each sample multiplies the plant's mass matrix M and its linear and quadratic damping
+D_lin, D_quad of Table 2 by its own factor drawn uniformly from [0.8, 1.2] (seeded),
+and runs both controllers on both paper fault cases (aft thruster at 50 s, control
+surface at 25 s) on that same vehicle: a paired comparison. The model-based
+controllers keep the nominal Table 2 model (campaign cases perturb the plant only),
+so this is a study of plant/model mismatch; ``--matched`` gives the controllers the
+perturbed vehicle too.
 
-Note: a Scenario carries one Vehicle, used by the plant and by the model-based
-controllers alike, so this is a study of vehicle variation with the controller's
-model kept matched to it, not of plant/model mismatch.
-
-    python analysis/monte_carlo.py [--quick] [-n N] [--seed S] [--out DIR] [--figure PNG]
+    python analysis/monte_carlo.py [--quick] [-n N] [--seed S] [--matched] [--workers W]
+        [--out DIR] [--figure PNG]
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ METRICS = [
 ]
 
 
-def cases(n: int, seed: int) -> list[dict]:
+def cases(n: int, seed: int, matched: bool = False) -> list[dict]:
     """n samples x {baseline, proposed} x {aft at 50 s, surface at 25 s}."""
     out = []
     for fault, t in FAULTS.items():
@@ -50,6 +50,7 @@ def cases(n: int, seed: int) -> list[dict]:
             controller=["baseline", "proposed"],
             fault=fault,
             fault_time=t,
+            **({"model_vehicle": "same"} if matched else {}),
         )
     return out
 
@@ -112,7 +113,7 @@ def figure(df, path: Path) -> None:
             ax.grid(alpha=0.3)
     n = int(ok["sample"].nunique()) if len(ok) else 0
     fig.suptitle(
-        f"Monte Carlo, {n} vehicles with M, D_lin, D_quad each scaled by U(0.8, 1.2)", fontsize=9
+        f"Monte Carlo, {n} plants with M, D_lin, D_quad each scaled by U(0.8, 1.2)", fontsize=9
     )
     fig.savefig(path, dpi=90)
     plt.close(fig)
@@ -126,9 +127,15 @@ def main(argv: list[str] | None = None):
     p.add_argument("--seed", type=int, default=2023)
     p.add_argument("--out", type=Path, default=OUT)
     p.add_argument("--figure", type=Path, help="also write the figure here")
+    p.add_argument("--matched", action="store_true", help="controllers model the drawn vehicle")
+    p.add_argument("--workers", type=int, default=None, help="local processes (default: cores)")
     p.add_argument("--no-progress", action="store_true")
     args = p.parse_args(argv)
-    df = sweep(cases(2 if args.quick else args.n, args.seed), progress=not args.no_progress)
+    df = sweep(
+        cases(2 if args.quick else args.n, args.seed, args.matched),
+        progress=not args.no_progress,
+        max_workers=args.workers,
+    )
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
     save(df, out, stem="monte_carlo")

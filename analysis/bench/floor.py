@@ -11,15 +11,16 @@ from __future__ import annotations
 
 import time
 
+import numba
 import numpy as np
 import scipy.integrate
 
-from auvblocks.model.kernels import jit
 from auvblocks.sim.compiled import loop_eval
 from auvblocks.sim.simulate import Scenario, event_times, segment_grid
 
 
-@jit
+@numba.njit  # not cached: numba's cache of a caller keeps a stale copy of the
+# package's kernels it inlined (it is keyed on this file only)
 def floor_rhs(t, x, b_minus, prog, data, work, scratch, ext):
     """dx/dt of the compiled loop, the sources read at their left limit at the segment end."""
     dx = np.empty(x.shape[0])

@@ -35,13 +35,13 @@ import time
 from pathlib import Path
 
 import control as ct
+import numba
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from floor import simulate_floor  # noqa: E402
 
-from auvblocks.model.kernels import jit  # noqa: E402
 from auvblocks.sim.compiled import loop_eval  # noqa: E402
 from auvblocks.sim.simulate import (  # noqa: E402
     SCIPY_FALLBACK,
@@ -60,7 +60,8 @@ def _scipy(scenario: Scenario) -> Scenario:
     return dataclasses.replace(scenario, solver=SCIPY_FALLBACK[scenario.controller])
 
 
-@jit
+@numba.njit  # not cached: numba's cache of a caller keeps a stale copy of the
+# package's kernels it inlined (it is keyed on this file only)
 def _repeat_loop_eval(n, t, x, ext, prog, data, work, scratch, dx, no_y):
     acc = 0.0
     for k in range(n):
