@@ -21,11 +21,21 @@ from auvblocks.campaign import monte_carlo, sweep
 OUT = Path(__file__).parent / "out"
 
 
+#: what is perturbed (as in monte_carlo.py); the actuator limits are not: the proposed law
+#: fails when the plant's limit is well above its model's (see campaign_throughput.md)
+UNCERTAIN = ("vehicle.M", "vehicle.D_lin", "vehicle.D_quad")
+
+
 def _cases(controller: str, n: int) -> list[dict]:
     """``n`` distinct paper-length cases: aft/surface faults at seeded perturbations."""
     per = max(1, -(-n // 2))
     return monte_carlo(
-        per, seed=1, controller=controller, fault=["aft", "surface"], fault_time=50.0
+        per,
+        seed=1,
+        uncertain=UNCERTAIN,
+        controller=controller,
+        fault=["aft", "surface"],
+        fault_time=50.0,
     )[:n]
 
 

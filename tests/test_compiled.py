@@ -24,6 +24,7 @@ from hypothesis import strategies as st
 from auvblocks import LoopOptions
 from auvblocks.blocks.reference import Trajectory
 from auvblocks.exceptions import ParameterError, SingularityError
+from auvblocks.model.signals import DELTA
 from auvblocks.sim.compiled import CompiledLoop, compile_loop, compiled_closed_loop
 from auvblocks.sim.diagram import DIAGRAM_OUTPUTS, break_loop, closed_loop
 from auvblocks.sim.options import ALLOCATIONS
@@ -267,10 +268,16 @@ def test_reused_wiring_equals_a_fresh_compile(opts, mass, fault_time, seed):
     compiled_closed_loop(opts)  # the structure is now known
     vehicle = paper_vehicle().replace(M=mass * paper_vehicle().M, F_lim=40.0 + 20 * mass)
     changed = dataclasses.replace(opts, vehicle=vehicle, fault_time=fault_time)
-    before = len(cm._WIRING)
-    reused = compiled_closed_loop(changed).compiled
-    assert len(cm._WIRING) == before  # no new structure
     fresh = CompiledLoop(closed_loop(changed))
+    blocks = closed_loop(changed).syslist
+    assert cm._structure(blocks, DELTA, fresh.output_labels) in cm._WIRING
+
+    def no_new_diagram(*args, **kwargs):
+        raise AssertionError("the known structure was built again")
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(cm, "checked_interconnect", no_new_diagram)
+        reused = compiled_closed_loop(changed).compiled
     np.testing.assert_array_equal(reused.program, fresh.program)
     np.testing.assert_array_equal(reused.data, fresh.data)
     np.testing.assert_array_equal(reused.mode_table, fresh.mode_table)
@@ -305,3 +312,25 @@ def test_outputs_at_many_samples_equal_one_at_a_time():
     Y = loop.outputs(t, X, U)
     for k in range(t.size):
         np.testing.assert_array_equal(Y[:, k], loop.output(t[k], X[:, k], U[:, k]))
+
+
+def test_an_output_that_names_a_block_input_is_current():
+    """A diagram output may name a block's input (python-control looks there second): the
+    outputs at many samples read it after this sample's sources ran, not the last one's."""
+    from auvblocks.sim.diagram import diagram_blocks
+
+    blocks = diagram_blocks(controller="baseline").values()
+    diagram = ct.interconnect(
+        list(blocks),
+        inputs=list(DELTA),
+        outlist=["plant.tau_Z", "plant.theta"],
+        outputs=["tau_Z_at_plant", "theta"],
+        check_unused=False,  # the other signals are not outputs here
+    )
+    loop = compile_loop(diagram).compiled
+    rng = np.random.default_rng(5)
+    X = 0.3 * rng.standard_normal((loop.nstates, 6))
+    t = np.linspace(1.0, 30.0, 6)
+    Y = loop.outputs(t, X, np.zeros((6, 6)))
+    for k in range(6):
+        np.testing.assert_allclose(Y[:, k], diagram.output(t[k], X[:, k], np.zeros(6)), rtol=1e-12)

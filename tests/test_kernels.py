@@ -116,6 +116,31 @@ def test_fossen_rhs_is_eq1_with_full_matrices(eta, th, nu, tau, delta, damp, see
     np.testing.assert_allclose(nu_dot, ref_nu_dot, rtol=1e-10, atol=1e-11)
 
 
+def test_in_place_forms_read_no_work_entry_before_writing_it():
+    """A NaN-filled work vector gives the same results as a zeroed one, for all three."""
+    rng = np.random.default_rng(11)
+    eta, nu, tau, delta, ref1, ref2, ref3, dh = (rng.normal(size=6) for _ in range(8))
+    eta[4] = 0.4
+    M, gains = _mass(5), [rng.uniform(0.5, 2.0, 6) for _ in range(5)]
+    F, F_dot = rng.uniform(-50, 50, 3), rng.normal(size=3)
+    for cor in (0, 1):
+        outs = []
+        for fill in (0.0, np.nan):
+            t, s, w = np.empty(6), np.empty(6), np.full(k.PID_WORK, fill)
+            k.saturation_aware_law_into(
+                eta, nu, ref1, ref2, ref3, dh, F, F_dot, M, *gains, cor, LIMITS, WEIGHTS,
+                1e-3, 1e-2, t, s, w,
+            )  # fmt: skip
+            a, b, w2 = np.empty(6), np.empty(6), np.full(k.FOSSEN_WORK, fill)
+            k.fossen_rhs_into(
+                eta, nu, tau, delta, M, np.linalg.inv(M), gains[0], gains[1], cor, 1,
+                100.0, 98.0, np.array([0.0, 0.0, 0.05]), np.zeros(3), a, b, w2,
+            )  # fmt: skip
+            outs.append(np.concatenate([t, s, a, b]))
+        assert np.isfinite(outs[1]).all()
+        np.testing.assert_array_equal(outs[0], outs[1])
+
+
 def test_in_place_forms_leave_the_attitude_blocks_in_the_work_vector():
     eta = np.array([1.0, -2.0, 3.0, 0.3, -0.4, 1.2])
     w = np.full(k.PID_WORK, np.nan)  # no entry is read before it is written
@@ -138,8 +163,17 @@ def test_sub_is_the_slice_for_every_layout():
         v = k.sub(a, i, j)
         return v.shape[0], v.sum(), v[0], v[-1]
 
+    @numba.njit
+    def length(a, i, j):
+        return k.sub(a, i, j).shape[0]
+
     base = np.arange(40.0).reshape(8, 5)
-    for a in (base.reshape(-1), base[:, 2], base[3], base.reshape(-1)[::-3]):
+    frozen = np.arange(9.0)
+    frozen.setflags(write=False)
+    for a in (base.reshape(-1), base[:, 2], base[3], base.reshape(-1)[::-3], frozen):
         for i, j in ((0, 2), (1, len(a)), (2, 3)):
             n, s, first, last = total(a, i, j)
             assert (n, s, first, last) == (j - i, a[i:j].sum(), a[i], a[j - 1])
+        assert length(a, 2, 2) == 0
+    # from Python it is the ordinary slice, which keeps its parent alive
+    assert k.sub(base.reshape(-1), 2, 5).base is not None

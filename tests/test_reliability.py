@@ -420,5 +420,6 @@ def test_a_diverging_loop_on_the_scipy_paths_is_a_simulation_error(method, path)
         solver=SolverOptions(method=method, rtol=1e-3, atol=1e-2, wall_time_limit=30.0),
         path=path,
     )
-    with pytest.raises(SimulationError, match=r"non-finite at t = 0\.02"):
+    with pytest.raises(SimulationError, match=r"t = 0\.02\d+ s") as err:
         simulate(sc)
+    assert "non-finite" in str(err.value)

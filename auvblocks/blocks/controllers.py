@@ -271,7 +271,7 @@ def controller_parameters(
 @_k.jit
 def controller_output(t, x, u, p, w, y):
     """tau_c of Eq. 3 or Eq. 30 into y; leaves s in w[0:6] for :func:`controller_update`
-    (w[6:] is the law's work vector: nothing is allocated)."""
+    (w[6:] is the law's work vector: nothing is allocated unless coriolis is on)."""
     M = _k.sub(p, 0, 36).reshape((6, 6))
     coriolis = int(p[66])
     if p[68] > 0.5:

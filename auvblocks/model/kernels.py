@@ -28,7 +28,7 @@ from collections.abc import Callable
 import numba
 import numpy as np
 from numba.core import cgutils, types
-from numba.extending import intrinsic
+from numba.extending import intrinsic, overload
 from numba.np.arrayobj import make_array, populate_array
 from numpy.typing import NDArray
 
@@ -84,33 +84,36 @@ def _borrowed_view(typingctx, arr, start, stop):
     return sig, codegen
 
 
-def _sliced(a: Array, i: int, j: int) -> Array:
+def sub(a: Array, i: int, j: int) -> Array:
+    """``a[i:j]``; inside compiled code, without reference counting.
+
+    Called from Python this is the ordinary slice. In numba code it compiles to a
+    sub-vector that shares ``a``'s memory and does not keep ``a`` alive: use it there
+    only while ``a`` is (within the call that holds ``a``; never store or return it).
+
+    Parameters
+    ----------
+    a : (n,) ndarray
+        A 1-D array.
+    i, j : int
+        Bounds, 0 <= i <= j <= n (not checked in compiled code).
+
+    Returns
+    -------
+    (j - i,) ndarray
+    """
     return a[i:j]
 
 
-if numba.config.DISABLE_JIT:
-    sub = _sliced
-else:
+@overload(sub, inline="always")
+def _sub_compiled(a, i, j):
+    if isinstance(a, types.Array) and a.ndim == 1:
 
-    @numba.njit(inline="always")
-    def sub(a: Array, i: int, j: int) -> Array:
-        """``a[i:j]`` for 0 <= i <= j <= len(a), inside compiled code, without reference counting.
+        def impl(a, i, j):
+            return _borrowed_view(a, i, j)
 
-        The sub-vector shares ``a``'s memory and does not keep ``a`` alive: use it only
-        while ``a`` is (within the call that holds ``a``; never store or return it).
-
-        Parameters
-        ----------
-        a : (n,) ndarray
-            A 1-D array.
-        i, j : int
-            Bounds, 0 <= i <= j <= n (not checked).
-
-        Returns
-        -------
-        (j - i,) ndarray
-        """
-        return _borrowed_view(a, i, j)
+        return impl
+    return None
 
 
 __all__ = [

@@ -26,6 +26,7 @@ integrates.
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Callable, Iterable
 from typing import Any
 
@@ -158,8 +159,8 @@ def loop_eval(
         Its ``work`` and ``scratch`` vectors, the slots of Python-evaluated sources already
         filled; overwritten.
     dx : (nstates,) or (0,) array
-        Filled with dx/dt, unless empty: then only the outputs are evaluated (the
-        update kernels are skipped).
+        Filled with dx/dt, unless empty: then the update kernels are skipped (the
+        outputs need only the output kernels).
     y : (noutputs,) or (0,) array
         Filled with the loop's outputs, unless empty.
     """
@@ -195,9 +196,9 @@ def loop_eval(
             _k.sub(scr, wo[b], wo[b + 1]),
             _k.sub(wk, yo[b], yo[b + 1]),
         )
-    if dx.shape[0] > 0:
-        # inputs of blocks without feed-through were gathered before their sources ran
-        _gather(0, nu, in_ptr, in_src, fdata, gin, wk, ubase)
+    # inputs of blocks without feed-through were gathered before their sources ran (and a
+    # diagram output may name a block input)
+    _gather(0, nu, in_ptr, in_src, fdata, gin, wk, ubase)
     for b in range(nb):
         if dx.shape[0] > 0 and xo[b + 1] > xo[b]:
             _update(
@@ -520,8 +521,10 @@ class CompiledLoop:
         self.program = np.concatenate([head, *body, tail])
         self.program.setflags(write=False)
         self._gains = np.array([*in_gain, *out_gain], dtype=float)
+        self._gains.setflags(write=False)
         self._python_index = tuple(python_sources)
         self._y_off = y_off
+        self._y_off.setflags(write=False)
         self._bind(blocks)
 
     def _bind(self, blocks: list[ct.InputOutputSystem]) -> None:
@@ -792,9 +795,11 @@ def compile_loop(
     return CompiledLoop(diagram).system(name)
 
 
-#: wiring already compiled, by structure (see :func:`compile_blocks`); bounded
+#: wiring already compiled, by structure (see :func:`compile_blocks`): templates that are
+#: never handed out (every caller gets a rebound copy); bounded, oldest dropped first
 _WIRING: dict[tuple, CompiledLoop] = {}
 _WIRING_MAX = 64
+_WIRING_LOCK = threading.Lock()
 
 
 def _structure(blocks, inputs, outputs) -> tuple:
@@ -853,14 +858,16 @@ def compile_blocks(
     """
     blocks, inputs, outputs = list(blocks), list(inputs), list(outputs)
     key = _structure(blocks, inputs, outputs)
-    known = _WIRING.get(key)
-    if known is not None:
-        return known.rebound(blocks, name).system(name)
-    loop = CompiledLoop(checked_interconnect(blocks, inputs=inputs, outputs=outputs, name=name))
-    if len(_WIRING) >= _WIRING_MAX:
-        _WIRING.pop(next(iter(_WIRING)))
-    _WIRING[key] = loop
-    return loop.system(name)
+    with _WIRING_LOCK:
+        template = _WIRING.get(key)
+    if template is None:
+        diagram = checked_interconnect(blocks, inputs=inputs, outputs=outputs, name=name)
+        template = CompiledLoop(diagram)
+        with _WIRING_LOCK:
+            while len(_WIRING) >= _WIRING_MAX:
+                _WIRING.pop(next(iter(_WIRING)), None)
+            _WIRING[key] = template
+    return template.rebound(blocks, name).system(name)
 
 
 def compiled_closed_loop(

@@ -549,37 +549,24 @@ def _segment_rhs(sys, compiled, b, disturbance, theta_index, budget):
         def g(t, x):
             try:
                 return sys.dynamics(t if t < b else b_minus, x, disturbance(t))
-            except RuntimeError as exc:  # python-control's name for a non-finite signal
+            except RuntimeError as exc:  # python-control's fixed point did not settle
                 if "algebraic loop" not in str(exc):
                     raise
                 raise _NonFiniteError(
-                    f"a block's signal became non-finite at t = {t:.9g} s (the loop diverged)"
-                ) from None
+                    f"the diagram's signals did not settle at t = {t:.9g} s: a block's output "
+                    "became non-finite (the loop diverged) or the diagram has an algebraic loop"
+                ) from exc
 
     spend = budget.spend
-    labels = list(sys.state_labels)
 
     def f(t, x):
         spend(t)
-        if not np.isfinite(x).all():
-            i = int(np.argmax(~np.isfinite(x)))
-            raise _NonFiniteError(
-                f"the state became non-finite at t = {t:.9g} s, state {labels[i]!r}: the "
-                "loop diverged (or a block produced NaN)"
-            )
         if theta_index is not None and abs(cos(x[theta_index])) < tol:
             raise SingularityError(
                 f"block 'plant' at t = {t:.9g} s: zyx Euler kinematics are singular at "
                 f"theta = {math.degrees(x[theta_index]):.6g} deg"
             )
-        dx = g(t, x)
-        if not np.isfinite(dx).all():
-            i = int(np.argmax(~np.isfinite(dx)))
-            raise _NonFiniteError(
-                f"the derivative of state {labels[i]!r} became non-finite at t = {t:.9g} s "
-                "(the loop diverged, or a block overflowed)"
-            )
-        return dx
+        return g(t, x)
 
     return f
 
@@ -668,7 +655,15 @@ def _integrate(scenario, sys, compiled, disturbance, events, start):
                 f"({100 * done:.1f} % of the horizon) after {exc}"
             ) from None
         except _NonFiniteError as exc:
-            raise SimulationError(f"scenario {scenario.name!r}: {exc}") from None
+            raise SimulationError(f"scenario {scenario.name!r}: {exc}") from exc.__cause__
+        except ValueError as exc:  # scipy's LU of a Jacobian with non-finite entries
+            if "infs or NaNs" not in str(exc):
+                raise
+            raise SimulationError(
+                f"scenario {scenario.name!r}: {opts.method} met a non-finite Jacobian near "
+                f"t = {budget.t:.9g} s in segment [{a}, {b}] s: the loop diverged (or a block "
+                "overflowed)"
+            ) from exc
         except ParameterError:
             raise
         except AuvblocksError as exc:
