@@ -822,7 +822,9 @@ def _structure(blocks, inputs, outputs) -> tuple:
                 layout,
             )
         )
-    return tuple(parts), tuple(inputs), tuple(outputs)
+    # python-control names the diagram's states <block><delimiter><state> from its config
+    delimiter = ct.config.defaults.get("iosys.state_name_delim")
+    return tuple(parts), tuple(inputs), tuple(outputs), delimiter
 
 
 def compile_blocks(
