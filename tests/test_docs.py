@@ -5,7 +5,10 @@
 - the getting-started page repeats the README's set-up commands verbatim;
 - every study under ``analysis/`` is included in the site;
 - nothing in the repository's documentation, studies, notebooks or package points outside the
-  repository (no ``shared/`` paths).
+  repository (no ``shared/`` paths);
+- every ``auvblocks.x.y`` the pages name exists, and the Python blocks of every user-guide
+  page run (blocks fenced as ``{code-block} python`` are shown, not run: they need a Dask
+  scheduler or the like).
 """
 
 from __future__ import annotations
@@ -131,3 +134,67 @@ def test_nothing_points_outside_the_repository(top):
             if OUTSIDE in line:
                 offenders.append(f"{path.relative_to(ROOT)}:{n}")
     assert not offenders, f"{OUTSIDE!r} found in: {offenders}"
+
+
+def _resolve(dotted: str) -> object:
+    """The object a dotted ``auvblocks...`` name refers to (module, then attributes)."""
+    import importlib
+
+    parts = dotted.split(".")
+    for cut in range(len(parts), 0, -1):
+        try:
+            obj = importlib.import_module(".".join(parts[:cut]))
+        except ImportError:
+            continue
+        for attr in parts[cut:]:
+            obj = getattr(obj, attr)
+        return obj
+    raise ImportError(dotted)
+
+
+def _prose_pages() -> list[Path]:
+    return [*DOCS.glob("*.md"), *DOCS.glob("guide/*.md"), ROOT / "README.md"]
+
+
+def test_every_named_auvblocks_object_exists():
+    """Every ``auvblocks.x.y`` in a MyST role or an inline code span of the docs resolves.
+
+    The site builds without nitpicky references, so a renamed module would otherwise go
+    unnoticed (the user guide named ``auvblocks.sweep`` and ``auvblocks.fused`` long after
+    they became ``auvblocks.campaign`` and ``auvblocks.sim.compiled``).
+    """
+    pattern = re.compile(r"`~?(auvblocks(?:\.\w+)+)`")
+    missing = []
+    for page in _prose_pages():
+        for name in sorted(set(pattern.findall(page.read_text()))):
+            try:
+                _resolve(name)
+            except (ImportError, AttributeError):
+                missing.append(f"{page.relative_to(ROOT)}: {name}")
+    assert not missing, missing
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("page", sorted(p.name for p in DOCS.glob("guide/*.md")))
+def test_guide_code_runs(page, tmp_path):
+    """The Python blocks of a user-guide page run, in order, as one script in a fresh process
+    (a campaign's process pool needs a file with a ``__main__`` guard, as the guide says)."""
+    import subprocess
+    import sys
+    import textwrap
+
+    blocks = re.findall(r"```python\n(.*?)```", (DOCS / "guide" / page).read_text(), re.S)
+    if not blocks:
+        pytest.skip("no Python blocks")
+    body = textwrap.indent("\n".join(blocks), "    ")
+    script = tmp_path / "guide.py"
+    script.write_text(f"if __name__ == '__main__':\n{body}\n    print('done')\n")
+    proc = subprocess.run(
+        [sys.executable, str(script)],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env={**__import__("os").environ, "MPLBACKEND": "Agg"},
+    )
+    assert proc.returncode == 0 and proc.stdout.rstrip().endswith("done"), proc.stderr[-3000:]

@@ -103,13 +103,14 @@ _FIELDS = {
     "gains": tuple(f.name for f in dataclasses.fields(Gains)),
 }
 
-#: What :func:`monte_carlo` perturbs by default: the model (M, D) and the actuator limits.
+#: What :func:`monte_carlo` perturbs by default: the mass and damping (M, D_lin, D_quad).
+#: The actuator limits (``vehicle.F_lim``, ``vehicle.M_lim``) can be added; note that the
+#: saturation-aware law fails (step-size underflow at once) when the plant's limit is well
+#: above the limit in the controller's model, because its barrier term then explodes.
 DEFAULT_UNCERTAIN = (
     "vehicle.M",
     "vehicle.D_lin",
     "vehicle.D_quad",
-    "vehicle.F_lim",
-    "vehicle.M_lim",
 )
 
 #: Output sampling of a campaign case [s] unless the case sets ``dt``. Campaign rows keep

@@ -31,8 +31,9 @@ from .diagram import closed_loop
 __all__ = ["entry_points", "kernels_cold", "warmup", "EXPECTED_COMPILE_S"]
 
 #: The cold compile time of :func:`warmup` on the project's 2-core machine [s]: the
-#: loop's kernels (23-25 s of CPU) and the compiled Radau integrator (about 1 minute).
-EXPECTED_COMPILE_S = 90
+#: loop's kernels and the compiled Radau integrator (47 s measured on a fresh install,
+#: up to about 90 s with the machine busy).
+EXPECTED_COMPILE_S = 60
 
 
 def _probe_loop() -> CompiledLoop:
