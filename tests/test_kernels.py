@@ -49,6 +49,27 @@ def _reference_plant(eta, nu, tau, delta, M, dl, dq, cor, rest, W, B, r_bg, r_bb
     return J @ nu, np.linalg.solve(M, force)
 
 
+def _pid(eta, nu, eta_d, eta_d_dot, eta_d_ddot, dh, M, dl, dq, kp, lam, kd, cor):
+    tau, s = np.empty(6), np.empty(6)
+    k.pid_law_into(
+        eta, nu, eta_d, eta_d_dot, eta_d_ddot, dh, M, dl, dq, kp, lam, kd, cor, tau, s,
+        np.empty(k.PID_WORK),
+    )  # fmt: skip
+    return tau, s
+
+
+def _saturation_aware(*args):
+    tau, s = np.empty(6), np.empty(6)
+    k.saturation_aware_law_into(*args, tau, s, np.empty(k.PID_WORK))
+    return tau, s
+
+
+def _plant(*args):
+    eta_dot, nu_dot = np.empty(6), np.empty(6)
+    k.fossen_rhs_into(*args, eta_dot, nu_dot, np.empty(k.FOSSEN_WORK))
+    return eta_dot, nu_dot
+
+
 vec6 = st.lists(st.floats(-2.0, 2.0), min_size=6, max_size=6).map(np.array)
 pos6 = st.lists(st.floats(0.2, 5.0), min_size=6, max_size=6).map(np.array)
 pitch = st.floats(-1.3, 1.3)
@@ -70,7 +91,7 @@ def test_pid_law_is_eq3_with_full_matrices(eta, th, nu, ref, dh, gains, seed, co
     eta[4] = th
     dl, dq, kp, lam, kd = gains
     M = _mass(seed)
-    tau, s = k.pid_law(eta, nu, *ref, dh, M, dl, dq, kp, lam, kd, cor)
+    tau, s = _pid(eta, nu, *ref, dh, M, dl, dq, kp, lam, kd, cor)
     ref_tau, ref_s = _reference_pid(eta, nu, *ref, dh, M, dl, dq, kp, lam, kd, cor)
     np.testing.assert_allclose(s, ref_s, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(tau, ref_tau, rtol=1e-11, atol=1e-10 * np.abs(ref_tau).max())
@@ -87,7 +108,7 @@ def test_saturation_aware_law_is_eq30_with_full_matrices(
     eta[4] = th
     dl, dq, kp, lam, kd = gains
     M, lam_s, eps = _mass(seed), 1e-3, 1e-2
-    tau, s = k.saturation_aware_law(
+    tau, s = _saturation_aware(
         eta, nu, *ref, dh, F, F_dot, M, dl, dq, kp, lam, kd, cor, LIMITS, WEIGHTS, lam_s, eps
     )
     base, ref_s = _reference_pid(eta, nu, *ref, dh, M, dl, dq, kp, lam, kd, cor)
@@ -106,7 +127,7 @@ def test_fossen_rhs_is_eq1_with_full_matrices(eta, th, nu, tau, delta, damp, see
     dl, dq = damp
     M = _mass(seed)
     W, B, r_bg, r_bb = 100.0, 98.0, np.array([0.0, 0.01, 0.05]), np.zeros(3)
-    eta_dot, nu_dot = k.fossen_rhs(
+    eta_dot, nu_dot = _plant(
         eta, nu, tau, delta, M, np.linalg.inv(M), dl, dq, cor, rest, W, B, r_bg, r_bb
     )
     ref_eta_dot, ref_nu_dot = _reference_plant(

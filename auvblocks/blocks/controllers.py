@@ -77,7 +77,8 @@ def pid_law(
     eta = np.asarray(eta, dtype=float)
     gnc.J(eta)  # shape and pitch-singularity checks
     f = _as_vectors(nu, eta_d, eta_d_dot, eta_d_ddot, Delta_hat)
-    return _k.pid_law(
+    tau_c, s = np.empty(6), np.empty(6)
+    _k.pid_law_into(
         eta,
         *f,
         vehicle.M,
@@ -87,7 +88,11 @@ def pid_law(
         gains.Lambda,
         gains.Kd,
         int(coriolis == "m2c"),
+        tau_c,
+        s,
+        np.empty(_k.PID_WORK),
     )
+    return tau_c, s
 
 
 def _as_vectors(*arrays):
@@ -207,7 +212,8 @@ def saturation_aware_law(
     F, F_dot = (np.asarray(a, dtype=float).reshape(-1) for a in (F, F_dot))
     if F.shape != (3,) or F_dot.shape != (3,):
         raise ParameterError(f"F and F_dot must have shape (3,), got {F.shape}, {F_dot.shape}")
-    return _k.saturation_aware_law(
+    tau_c, s = np.empty(6), np.empty(6)
+    _k.saturation_aware_law_into(
         eta,
         *f,
         F,
@@ -223,7 +229,11 @@ def saturation_aware_law(
         gains.k,
         gains.lam,
         gains.eps,
+        tau_c,
+        s,
+        np.empty(_k.PID_WORK),
     )
+    return tau_c, s
 
 
 _IN = list(ETA + NU + ETA_D + ETA_D_DOT + ETA_D_DDOT)

@@ -113,7 +113,8 @@ def fossen_rhs(
     gnc.J(eta)  # shape and pitch-singularity checks
     if M_inv is None:
         M_inv = np.linalg.inv(vehicle.M)
-    return _k.fossen_rhs(
+    eta_dot, nu_dot = np.empty(6), np.empty(6)
+    _k.fossen_rhs_into(
         eta,
         np.asarray(nu, dtype=float),
         np.asarray(tau, dtype=float),
@@ -128,7 +129,11 @@ def fossen_rhs(
         vehicle.B,
         vehicle.r_bg,
         vehicle.r_bb,
+        eta_dot,
+        nu_dot,
+        np.empty(_k.FOSSEN_WORK),
     )
+    return eta_dot, nu_dot
 
 
 def fossen_plant(

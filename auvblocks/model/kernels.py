@@ -129,11 +129,8 @@ __all__ = [
     "m2c",
     "gvect",
     "damping_force",
-    "fossen_rhs",
-    "pid_law",
     "saturation_sum",
     "saturation_compensation",
-    "saturation_aware_law",
     "actuator_rhs",
     "actuator_output",
     "actuator_mode_output",
@@ -467,84 +464,14 @@ def damping_force(D_lin: Array, D_quad: Array, nu: Array, v: Array) -> Array:
     return (D_lin + D_quad * np.abs(nu)) * v
 
 
-@jit
-def fossen_rhs(
-    eta: Array,
-    nu: Array,
-    tau: Array,
-    Delta: Array,
-    M: Array,
-    M_inv: Array,
-    D_lin: Array,
-    D_quad: Array,
-    coriolis: int,
-    restoring: int,
-    W: float,
-    B: float,
-    r_bg: Array,
-    r_bb: Array,
-) -> tuple[Array, Array]:
-    """Plant dynamics M nu_dot + C nu + D nu + g = tau + J^T Delta, eta_dot = J nu (Eq. 1).
-
-    Parameters
-    ----------
-    eta : (6,) ndarray
-        Position and attitude [m, rad].
-    nu : (6,) ndarray
-        Body velocity [m/s, rad/s].
-    tau : (6,) ndarray
-        Generalised actuator force on the hull [N, N m].
-    Delta : (6,) ndarray
-        Inertial-frame disturbance [N, N m].
-    M, M_inv : (6, 6) ndarray
-        Mass matrix and its inverse [kg, kg m, kg m^2].
-    D_lin, D_quad : (6,) ndarray
-        Linear [N s/m] and quadratic [N s^2/m^2] damping.
-    coriolis, restoring : int
-        0: the term is zero (Table 2); 1: Fossen's m2c / gvect.
-    W, B : float
-        Weight and buoyancy [N] (used when ``restoring``).
-    r_bg, r_bb : (3,) ndarray
-        Centres of gravity and buoyancy [m] (used when ``restoring``).
-
-    Returns
-    -------
-    eta_dot : (6,) ndarray
-        [m/s, rad/s].
-    nu_dot : (6,) ndarray
-        [m/s^2, rad/s^2].
-    """
-    eta_dot, nu_dot = np.empty(6), np.empty(6)
-    fossen_rhs_into(
-        eta,
-        nu,
-        tau,
-        Delta,
-        M,
-        M_inv,
-        D_lin,
-        D_quad,
-        coriolis,
-        restoring,
-        W,
-        B,
-        r_bg,
-        r_bb,
-        eta_dot,
-        nu_dot,
-        np.empty(FOSSEN_WORK),
-    )
-    return eta_dot, nu_dot
-
-
 # --------------------------------------------------------------------------- in place
 # Allocation-free forms of the hot kernels: they write into their output arguments
 # and use a caller's work vector ``w`` (a block's scratch), so an evaluation of the
 # closed loop allocates nothing. J(eta) is never formed: its two 3 x 3 blocks (R and
 # T, and T^-1) are kept in w[0:27] by :func:`attitude_into` and applied block by
-# block. :func:`pid_law`, :func:`saturation_aware_law` and :func:`fossen_rhs` are
-# these with allocated outputs; the tests hold both to the matrix forms of
-# :mod:`auvblocks.model.gnc`.
+# block. The blocks' checked Python functions (auvblocks.blocks.controllers.pid_law,
+# ...saturation_aware_law, auvblocks.blocks.plant.fossen_rhs) allocate the outputs and
+# call these; the tests hold them to the matrix forms of :mod:`auvblocks.model.gnc`.
 
 #: work entries that :func:`pid_law_into` and :func:`saturation_aware_law_into` need
 PID_WORK = 69
@@ -638,7 +565,7 @@ def pid_law_into(
     s: Array,
     w: Array,
 ) -> None:
-    """The model-based PID law of Eq. 3 (:func:`pid_law`), allocation-free.
+    """The model-based PID law of Eq. 3, allocation-free.
 
     Parameters
     ----------
@@ -730,7 +657,7 @@ def saturation_aware_law_into(
     s: Array,
     w: Array,
 ) -> None:
-    """The saturation-aware law of Eq. 30 (:func:`saturation_aware_law`), allocation-free.
+    """The saturation-aware law of Eq. 30: Eq. 3 minus J^T s / (|s|^2 + eps) Sigma, allocation-free.
 
     Parameters
     ----------
@@ -819,7 +746,7 @@ def fossen_rhs_into(
     nu_dot: Array,
     w: Array,
 ) -> None:
-    """The plant dynamics of Eq. 1 (:func:`fossen_rhs`), allocation-free.
+    """Eq. 1, allocation-free: M nu_dot + C nu + D nu + g = tau + J^T Delta, eta_dot = J nu.
 
     Parameters
     ----------
@@ -875,72 +802,6 @@ def fossen_rhs_into(
 
 
 @jit
-def pid_law(
-    eta: Array,
-    nu: Array,
-    eta_d: Array,
-    eta_d_dot: Array,
-    eta_d_ddot: Array,
-    Delta_hat: Array,
-    M: Array,
-    D_lin: Array,
-    D_quad: Array,
-    Kp: Array,
-    Lam: Array,
-    Kd: Array,
-    coriolis: int,
-) -> tuple[Array, Array]:
-    """Model-based PID control law of Eq. 3.
-
-    Parameters
-    ----------
-    eta : (6,) ndarray
-        Position and attitude [m, rad].
-    nu : (6,) ndarray
-        Body velocity [m/s, rad/s].
-    eta_d, eta_d_dot, eta_d_ddot : (6,) ndarray
-        Reference and its first two time derivatives [m, rad; /s; /s^2].
-    Delta_hat : (6,) ndarray
-        Disturbance estimate [N, N m] (Eq. 4).
-    M : (6, 6) ndarray
-        Mass matrix [kg, kg m, kg m^2].
-    D_lin, D_quad : (6,) ndarray
-        Linear [N s/m] and quadratic [N s^2/m^2] damping.
-    Kp, Lam, Kd : (6,) ndarray
-        Diagonals of the proportional, Lambda [1/s] and derivative gain matrices.
-    coriolis : int
-        1 to include C(nu) nu_r (Fossen's m2c), 0 for C = 0 (Table 2).
-
-    Returns
-    -------
-    tau_c : (6,) ndarray
-        Commanded generalised force [N, N m].
-    s : (6,) ndarray
-        Sliding variable eta_t_dot + Lambda eta_t [m/s, rad/s].
-    """
-    tau_c, s, w = np.empty(6), np.empty(6), np.empty(PID_WORK)
-    pid_law_into(
-        eta,
-        nu,
-        eta_d,
-        eta_d_dot,
-        eta_d_ddot,
-        Delta_hat,
-        M,
-        D_lin,
-        D_quad,
-        Kp,
-        Lam,
-        Kd,
-        coriolis,
-        tau_c,
-        s,
-        w,
-    )
-    return tau_c, s
-
-
-@jit
 def saturation_sum(F: Array, F_dot: Array, limits: Array, k: Array, lam: float) -> float:
     """Saturation term Sigma = sum_i k_i exp(lam (F_i^2 - lim_i^2)) 2 lam F_i F_dot_i (Eq. 30).
 
@@ -987,94 +848,6 @@ def saturation_compensation(s: Array, sigma: float, eps: float) -> Array:
         The compensation, before the J^T of Eq. 30.
     """
     return s * (sigma / (np.dot(s, s) + eps))
-
-
-@jit
-def saturation_aware_law(
-    eta: Array,
-    nu: Array,
-    eta_d: Array,
-    eta_d_dot: Array,
-    eta_d_ddot: Array,
-    Delta_hat: Array,
-    F: Array,
-    F_dot: Array,
-    M: Array,
-    D_lin: Array,
-    D_quad: Array,
-    Kp: Array,
-    Lam: Array,
-    Kd: Array,
-    coriolis: int,
-    limits: Array,
-    k: Array,
-    lam: float,
-    eps: float,
-) -> tuple[Array, Array]:
-    """Saturation-aware control law of Eq. 30: Eq. 3 minus J^T s / (|s|^2 + eps) Sigma.
-
-    Parameters
-    ----------
-    eta : (6,) ndarray
-        Position and attitude [m, rad].
-    nu : (6,) ndarray
-        Body velocity [m/s, rad/s].
-    eta_d, eta_d_dot, eta_d_ddot : (6,) ndarray
-        Reference and its first two time derivatives [m, rad; /s; /s^2].
-    Delta_hat : (6,) ndarray
-        Disturbance estimate [N, N m].
-    F, F_dot : (3,) ndarray
-        Actuator outputs [N, N, N m] and rates [N/s, N/s, N m/s].
-    M : (6, 6) ndarray
-        Mass matrix [kg, kg m, kg m^2].
-    D_lin, D_quad : (6,) ndarray
-        Linear [N s/m] and quadratic [N s^2/m^2] damping.
-    Kp, Lam, Kd : (6,) ndarray
-        Diagonals of the proportional, Lambda [1/s] and derivative gain matrices.
-    coriolis : int
-        1 to include C(nu) (Fossen's m2c), 0 for C = 0.
-    limits : (3,) ndarray
-        Actuator limits [N, N, N m].
-    k : (3,) ndarray
-        Saturation weights k_f, k_a, k_y.
-    lam : float
-        Sensitivity lambda [1/N^2].
-    eps : float
-        Regularisation [(m/s)^2].
-
-    Returns
-    -------
-    tau_c : (6,) ndarray
-        Commanded generalised force [N, N m].
-    s : (6,) ndarray
-        Sliding variable [m/s, rad/s].
-    """
-    tau_c, s, w = np.empty(6), np.empty(6), np.empty(PID_WORK)
-    saturation_aware_law_into(
-        eta,
-        nu,
-        eta_d,
-        eta_d_dot,
-        eta_d_ddot,
-        Delta_hat,
-        F,
-        F_dot,
-        M,
-        D_lin,
-        D_quad,
-        Kp,
-        Lam,
-        Kd,
-        coriolis,
-        limits,
-        k,
-        lam,
-        eps,
-        tau_c,
-        s,
-        w,
-    )
-    return tau_c, s
 
 
 @jit
