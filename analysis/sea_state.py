@@ -291,6 +291,12 @@ def main(argv: list[str] | None = None):
     p.add_argument("--workers", type=int, default=None, help="local processes (default: cores)")
     p.add_argument("--cost-only", type=int, metavar="K", help="measure K samples' cost, stop")
     p.add_argument("--no-progress", action="store_true")
+    p.add_argument(
+        "--campaign",
+        type=Path,
+        help="campaign folder: each run is journalled there as it ends, and a second call "
+        "with the same folder resumes it (auvblocks.campaign.sweep's out= and resume=)",
+    )
     args = p.parse_args(argv)
     states = [int(s) for s in args.states.split(",")]
     depths = [float(d) for d in args.depths.split(",")]
@@ -310,6 +316,8 @@ def main(argv: list[str] | None = None):
         cases(n, args.seed, states=states, depths=depths, duration=duration),
         progress=not args.no_progress,
         max_workers=args.workers,
+        out=args.campaign,
+        resume=args.campaign is not None and (args.campaign / "campaign.json").exists(),
     )
     wall = time.perf_counter() - start
     save(df, out, stem="sea_state")

@@ -314,3 +314,42 @@ def test_fault_free_noisy_measured_run_raises_no_alarm():
     assert np.all(out["delta"] == 0)
     # the detector saw noise: its measured inputs are not the exact states
     assert np.max(np.abs(out["w_m"] - out["w"])) > 1e-3
+
+
+def test_for_sensors_takes_r_from_the_suite():
+    import auvblocks as ab
+    from auvblocks.faults import ModelBasedDetector
+
+    suite = ab.typical_sensors()
+    det = ModelBasedDetector()
+    var = suite.noise_variances(det.sample_time)
+    r = det.for_sensors(suite).observer.measurement_variances()
+    got = dict(zip(det.observer.measure, r, strict=True))
+    for m in det.observer.measure:
+        assert got[m] == var[m]
+    # a variance the user gave is kept; the others come from the suite
+    mine = ModelBasedDetector(observer=EffectivenessObserver(measurement_noise={"u": 0.5}))
+    r = mine.for_sensors(suite).observer.measurement_variances()
+    got = dict(zip(mine.observer.measure, r, strict=True))
+    assert got["u"] == 0.5 and got["w"] == var["w"]
+    with pytest.raises(ParameterError, match="for_sensors: sensors must be a SensorSuite"):
+        det.for_sensors("typical")
+
+
+def test_loop_with_sensors_gives_the_detector_the_suites_noise():
+    import auvblocks as ab
+    from auvblocks.faults import ModelBasedDetector
+    from auvblocks.sim.diagram import diagram_blocks
+    from auvblocks.sim.options import LoopOptions
+
+    base = dict(controller_rate=50.0, sensors="typical", seed=0)
+    blocks = diagram_blocks(LoopOptions(detector=ModelBasedDetector(), **base))
+    expect = ModelBasedDetector().for_sensors(ab.typical_sensors())
+    np.testing.assert_array_equal(blocks["detector"].kernel.params, dt.block_parameters(expect))
+    # the default R is not what the loop runs with sensors
+    default = dt.block_parameters(ModelBasedDetector())
+    assert not np.array_equal(blocks["detector"].kernel.params, default)
+    # an explicit R is the user's: the loop leaves it alone
+    mine = ModelBasedDetector(observer=EffectivenessObserver(measurement_noise={"u": 0.5}))
+    blocks = diagram_blocks(LoopOptions(detector=mine, **base))
+    np.testing.assert_array_equal(blocks["detector"].kernel.params, dt.block_parameters(mine))

@@ -589,3 +589,25 @@ def test_the_filter_fields_at_their_defaults_change_no_number():
     np.testing.assert_array_equal(a.states, b.states)
     np.testing.assert_array_equal(a.outputs, b.outputs)
     assert not any("feedback_filter" in s for s in a.state_labels)
+
+
+def test_noise_variances_are_white_noise_plus_quantisation_per_sample_read():
+    from auvblocks.sensors import DepthSensor, DvlSensor, Noise, SensorSuite
+
+    suite = SensorSuite(
+        depth=DepthSensor(rate=20.0, noise=Noise(sigma=0.01, resolution=0.02, bias=1.0)),
+        dvl=DvlSensor(rate=8.0, horizontal=Noise(sigma=0.03), vertical=Noise()),
+    )
+    var = suite.noise_variances()
+    assert set(var) == {"z", "u", "v"}  # w is exact: no entry
+    assert var["z"] == pytest.approx(0.01**2 + 0.02**2 / 12.0, rel=1e-15)
+    assert var["u"] == var["v"] == pytest.approx(0.03**2, rel=1e-15)
+    # read by a 50 Hz estimator: each depth sample 3 times (20 ms < 50 ms <= 60 ms), each
+    # DVL sample 7 times (125 ms / 20 ms = 6.25, rounded up)
+    at50 = suite.noise_variances(0.02)
+    assert at50["z"] == pytest.approx(3 * var["z"], rel=1e-15)
+    assert at50["u"] == pytest.approx(7 * var["u"], rel=1e-15)
+    # an estimator slower than the sensor reads every sample at most once
+    assert suite.noise_variances(1.0) == var
+    with pytest.raises(ParameterError, match="sample_time"):
+        suite.noise_variances(0.0)

@@ -41,7 +41,7 @@ result (:class:`DetectionRecord`) feeds :mod:`auvblocks.sim.fdi_metrics`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, ClassVar
 
 import control as ct
@@ -268,6 +268,37 @@ class ModelBasedDetector(FaultDetection):
     def confirm_ticks(self) -> int:
         """``confirm`` in ticks (at least 1)."""
         return max(1, round(self.confirm / self.sample_time))
+
+    def for_sensors(self, sensors: Any) -> ModelBasedDetector:
+        """This detector with its observer's R taken from a sensor suite.
+
+        Every measured signal the suite has gets the variance of
+        :meth:`~auvblocks.sensors.SensorSuite.noise_variances` at the observer's
+        ``sample_time``; a variance given in ``observer.measurement_noise`` is kept, as
+        is the default of a signal the suite does not measure (or measures without
+        error). A loop with sensors does this itself when the observer's
+        ``measurement_noise`` is left empty.
+
+        Parameters
+        ----------
+        sensors : SensorSuite
+
+        Returns
+        -------
+        ModelBasedDetector
+        """
+        from .sensors import SensorSuite
+
+        if not isinstance(sensors, SensorSuite):
+            raise ParameterError(
+                f"ModelBasedDetector.for_sensors: sensors must be a SensorSuite, got "
+                f"{shown(sensors)}"
+            )
+        obs = self.observer
+        var = sensors.noise_variances(obs.sample_time)
+        noise = {m: var[m] for m in obs.measure if m in var}
+        noise.update(obs.measurement_noise)
+        return replace(self, observer=replace(obs, measurement_noise=noise))
 
     @property
     def sample_time(self) -> float:

@@ -527,6 +527,41 @@ class SensorSuite:
         """
         return {sig: measured_name(sig) for s in self.sensors() for _, sig in s.signals}
 
+    def noise_variances(self, sample_time: float | None = None) -> dict[str, float]:
+        """The variance of each measured signal's error, for an estimator's R.
+
+        Per channel: the white noise's ``sigma**2`` plus the quantisation's
+        ``quantum**2 / 12``. Biases (constant or Gauss-Markov) are not in it: they are
+        slow, not white, and a filter that took them as white noise would be told the
+        wrong thing. An estimator that ticks faster than the sensor reads each sample
+        ``ceil(sensor period / sample_time)`` times; the variance is multiplied by that
+        count, so the repeated copies carry together the information of one sample
+        rather than that of independent ones.
+
+        Parameters
+        ----------
+        sample_time : float, optional
+            The estimator's tick period [s] (> 0); None: no repetition correction.
+
+        Returns
+        -------
+        dict of str to float
+            True signal (``u``, ``theta``, ``F_a`` ...) -> variance [unit^2]; only
+            channels with a nonzero variance.
+        """
+        if sample_time is not None:
+            sample_time = real(sample_time, "sample_time", lo=0.0, lo_open=True)
+        out: dict[str, float] = {}
+        for sensor in self.sensors():
+            repeat = 1.0
+            if sample_time is not None:
+                repeat = max(1.0, math.ceil(1.0 / (sensor.rate * sample_time) - 1e-9))
+            for _, signal, noise in sensor.channels():
+                var = noise.sigma**2 + noise.quantum**2 / 12.0
+                if var > 0.0:
+                    out[signal] = repeat * var
+        return out
+
     def check_faults(self, faults: Iterable[_faults.Fault]) -> None:
         """Refuse a sensor fault on a channel this suite does not have.
 

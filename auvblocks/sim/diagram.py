@@ -238,7 +238,10 @@ def _sensors(blocks: dict, opts: LoopOptions) -> None:
     measured = opts.sensors.measured()
     rename = {sig: m for sig, m in measured.items() if sig in ETA + NU}
     if isinstance(opts.detector, ModelBasedDetector):
-        blocks["detector"] = model_based_detector(opts.detector, measured=measured)
+        det = opts.detector
+        if not det.observer.measurement_noise:  # R from the suite's noise
+            det = det.for_sensors(opts.sensors)
+        blocks["detector"] = model_based_detector(det, measured=measured)
     for name in _COMPUTER:
         if name in blocks and any(lab in rename for lab in blocks[name].input_labels):
             blk = blocks[name].copy(name=name, use_prefix_suffix=False)
