@@ -301,3 +301,38 @@ def test_disturbance_and_run_seeds_are_sweep_options():
         cases_from_args(parse(["sweep", "--run-seeds", "--out", "x"]))
     with pytest.raises(ab.ParameterError, match="unknown kind 'wave'"):
         cases_from_args(parse(["sweep", "--disturbance", "wave:1:M=2", "--out", "x"]))
+
+
+def test_a_detector_sweep_writes_the_detection_summary_and_the_roc(tmp_path, capsys):
+    """A tiny real campaign of the model-based detector over two CUSUM thresholds."""
+    from auvblocks.campaign.detection import detection_axes
+    from auvblocks.campaign.output import read_results
+    from auvblocks.sim.fdi_metrics import campaign_detection
+
+    out = tmp_path / "mbd"
+    argv = ["sweep", "--controller", "proposed", "--fault", "none", "--fault", "loss:aft:0.5@8",
+            "--duration", "12", "--detector", "model-based", "--sensors", "typical",
+            "--param", "seed=0:1:1", "--param", "detector.cusum_threshold=4,16",
+            "--workers", "1", "--no-progress", "--out", str(out)]  # fmt: skip
+    assert main(argv) == 0
+    files = [out / f for f in ("detection.json", "roc.json", "roc.png")]
+    assert f"detection: wrote {', '.join(map(str, files))}" in capsys.readouterr().out
+    df = read_results(out)
+    faulty = df[df["faults"].notna()]
+    assert (df["status"] == "ok").all() and len(faulty) == 4
+    # the metrics' onset (the run's own fault time) is the one read from the case
+    np.testing.assert_allclose(
+        faulty["detection_time"] - faulty["reconfiguration_window_s"], 8.0, atol=1e-9
+    )
+    doc = json.loads(files[0].read_text())
+    assert doc["by"] == detection_axes(df) == ["detector.cusum_threshold"]
+    assert doc == json.loads(json.dumps(campaign_detection(df, by=doc["by"]).as_dict()))
+    for g in doc["groups"]:  # a 50 % aft loss (after the ramp's corner at 5 s): all isolated
+        assert (g["faulty_runs"], g["detected"], g["correctly_isolated"]) == (2, 2, 2)
+        assert 0.0 < g["delay_p95_s"] < 2.0 and g["fault_free_runs"] == 2
+        assert g["monitored_h"] == pytest.approx((2 * 12.0 + 2 * 8.0) / 3600.0)
+    roc = json.loads(files[1].read_text())
+    (curve,) = roc["curves"]
+    assert [p["threshold"] for p in curve["points"]] == [16.0, 4.0]
+    assert all(p["detection_rate"] == 1.0 for p in curve["points"])
+    assert files[2].stat().st_size > 0

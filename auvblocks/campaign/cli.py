@@ -6,7 +6,10 @@ recorded in ``DIR/campaign.json`` (case options are refused then; execution opti
 such as ``--workers``, ``--dask`` and ``--case-timeout`` may change). The folder is
 checked -- created and written to -- before anything runs; a bad option or folder is
 one line on stderr and exit code 2, an interrupted campaign exit code 130 with its
-finished rows kept.
+finished rows kept. With ``--detector``, the detection summary (``DIR/detection.json``)
+and, when ``detector.cusum_threshold`` is an axis, the ROC (``DIR/roc.json``,
+``DIR/roc.png``) are written next to the results (:mod:`auvblocks.campaign.detection`;
+``auvblocks detection DIR`` recomputes them with other options).
 """
 
 from __future__ import annotations
@@ -144,7 +147,9 @@ def _add_case_options(parser: argparse.ArgumentParser) -> None:
         "model-based (observer, CUSUM, isolation from the commands and the measurements, "
         "at --param controller_rate, 50 Hz unless set); its parameters as grid axes, e.g. "
         "--param detector.cusum_threshold=5,10 (also detector.cusum_drift, "
-        "detector.min_change, detector.confirm, detector.threshold)",
+        "detector.min_change, detector.confirm, detector.threshold); writes the detection "
+        "summary DIR/detection.json and, with detector.cusum_threshold as an axis, the ROC "
+        "DIR/roc.json and DIR/roc.png (auvblocks detection DIR recomputes them)",
     )
     add(
         "--detection-delay",
@@ -264,7 +269,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--out",
         metavar="DIR",
         help=f"start a campaign in DIR: DIR/{JOURNAL} (row by row), DIR/results.csv, "
-        "DIR/results.parquet, DIR/summary.png",
+        "DIR/results.parquet, DIR/summary.png (with --detector also DIR/detection.json, and "
+        "the ROC)",
     )
     where.add_argument(
         "--resume",
@@ -485,4 +491,12 @@ def run(args: argparse.Namespace) -> int:
         f"out) in {df['wall_time_s'].sum():.1f} s of worker time; wrote {folder / JOURNAL}, "
         f"{folder / 'results.csv'}, {folder / 'results.parquet'}, {fig_path}"
     )
+    if "detector.kind" in df.columns:  # --detector: the detection summary and the ROC
+        from .detection import write_detection
+
+        try:
+            note = write_detection(df, folder)[2]
+        except ParameterError as exc:  # e.g. every case failed: the campaign stands
+            note = f"no detection summary: {exc}"
+        print(f"detection: {note}")
     return 0

@@ -1,4 +1,4 @@
-"""The ``auvblocks`` command: ``reproduce``, ``margins``, ``sweep``, ``simulate``.
+"""The ``auvblocks`` command: ``reproduce``, ``margins``, ``sweep``, ``simulate``, ``detection``.
 
 Each sub-command's options and body live next to the code they drive; this
 module only dispatches. The help text is plain text (:data:`DESCRIPTION`,
@@ -33,13 +33,17 @@ COMMANDS = {
         "auvblocks.cli.simulate",
         "one run: time series, metrics.json and a scope plot",
     ),
+    "detection": (
+        "auvblocks.campaign.detection",
+        "detection metrics and ROC of a campaign folder",
+    ),
 }
 
 #: The top-level help's description (plain text: argparse prints it as is).
 DESCRIPTION = (
     "The fault-tolerant, saturation-aware AUV controller of Macatangay et al. (2023) "
     "as python-control block diagrams: reproduce the paper, report linear margins, "
-    "run fault campaigns, simulate one scenario."
+    "run fault campaigns, simulate one scenario, measure a campaign's fault detection."
 )
 
 #: One example per sub-command, printed after the top-level help.
@@ -52,6 +56,7 @@ EXAMPLES = {
     "simulate": (
         "auvblocks simulate --controller baseline --fault loss:aft@50 --duration 100 --out out/run"
     ),
+    "detection": "auvblocks detection out/sweep --window 2 --by controller",
 }
 
 
