@@ -13,7 +13,8 @@ Fault detection from measurements and commands (the detection interface
 :class:`FaultDetection`, the :class:`ModelBasedDetector` and its parts: the
 :class:`EffectivenessObserver`, the decisions :class:`Threshold`, :class:`Cusum`,
 :class:`Glr`, isolation by a :class:`SignatureMatrix`; :func:`detect_offline` runs it on
-a recorded response and :func:`campaign_metrics` / :func:`roc_curve` measure it)::
+a recorded response and :func:`campaign_metrics` / :func:`roc_curve` measure it; over a
+campaign's results table, :func:`campaign_detection` and :func:`campaign_roc`)::
 
     from auvblocks.faults import ModelBasedDetector, detect_offline, run_outcome
     record = detect_offline(ModelBasedDetector(), response)
@@ -72,10 +73,15 @@ from .blocks.faults import (
 from .model.decisions import Cusum, Glr, SignatureMatrix, Threshold, siegmund_arl
 from .model.observer import EffectivenessObserver
 from .sim.fdi_metrics import (
+    CampaignDetection,
     CampaignMetrics,
+    CampaignRoc,
     RunOutcome,
     auc,
+    campaign_detection,
     campaign_metrics,
+    campaign_roc,
+    censored_percentile,
     roc_curve,
     run_outcome,
 )
@@ -113,6 +119,11 @@ __all__ = [
     "campaign_metrics",
     "roc_curve",
     "auc",
+    "CampaignDetection",
+    "campaign_detection",
+    "CampaignRoc",
+    "campaign_roc",
+    "censored_percentile",
     "FaultSchedule",
     "FaultKind",
     "FAULT_KINDS",

@@ -179,6 +179,8 @@ def test_detection_command_refuses_bad_options_with_one_line(campaign, capsys, a
 
 
 def test_detection_command_needs_a_campaign_folder(tmp_path, capsys):
+    assert main(["detection"]) == 2
+    assert "detection needs DIR" in capsys.readouterr().err
     assert main(["detection", str(tmp_path)]) == 2
     assert "is not a campaign manifest" in capsys.readouterr().err
     cases = grid(controller="baseline", fault="aft", fault_time=[6.0], duration=20.0)

@@ -57,7 +57,13 @@ def test_version_prints_the_package_version(capsys):
 
 @pytest.mark.parametrize(
     "argv",
-    [["--help"], ["reproduce", "--help"], ["margins", "--help"], ["simulate", "--help"]],
+    [
+        ["--help"],
+        ["reproduce", "--help"],
+        ["margins", "--help"],
+        ["simulate", "--help"],
+        ["detection", "--help"],
+    ],
 )
 def test_help_is_plain_text_with_examples(argv, capsys):
     with pytest.raises(SystemExit):
@@ -75,7 +81,7 @@ def test_help_is_plain_text_with_examples(argv, capsys):
 # ------------------------------------------------------------- usage (issue 19)
 
 
-@pytest.mark.parametrize("command", ["reproduce", "margins", "sweep", "simulate"])
+@pytest.mark.parametrize("command", ["reproduce", "margins", "sweep", "simulate", "detection"])
 def test_an_unknown_option_names_its_sub_command(command, capsys):
     with pytest.raises(SystemExit) as exc:
         cli.main([command, "--bogus"])

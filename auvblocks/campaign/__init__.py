@@ -6,7 +6,9 @@
   ``concurrent.futures.Executor``, with per-case time budgets and error rows;
 - :mod:`.output`: the journal appended as cases finish, resume, the final CSV/Parquet
   tables and the summary figure;
-- :mod:`.cli`: ``auvblocks sweep``.
+- :mod:`.cli`: ``auvblocks sweep``;
+- :mod:`.detection`: a campaign's detection summary and ROC on disk (``detection.json``,
+  ``roc.json``, ``roc.png``), and ``auvblocks detection DIR``.
 """
 
 from .cases import (
@@ -22,6 +24,7 @@ from .cases import (
     parse_range,
     run_seed,
 )
+from .detection import detection_axes, roc_figure, write_detection
 from .execution import dask_executor, run_case, sweep
 from .output import (
     METRIC_COLUMNS,
@@ -46,15 +49,18 @@ __all__ = [
     "build_scenario",
     "case_key",
     "dask_executor",
+    "detection_axes",
     "grid",
     "monte_carlo",
     "parameter_names",
     "parse_range",
     "read_manifest",
     "read_results",
+    "roc_figure",
     "run_case",
     "run_seed",
     "save",
     "summary_figure",
     "sweep",
+    "write_detection",
 ]

@@ -295,7 +295,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from .cli import ascii_float
 
     add = parser.add_argument
-    add("folder", metavar="DIR", help="a campaign folder (auvblocks sweep --out DIR)")
+    # optional for argparse: a missing DIR would be reported before an unknown option
+    add("folder", metavar="DIR", nargs="?", help="a campaign folder (auvblocks sweep --out DIR)")
     add(
         "--by",
         action="append",
@@ -337,6 +338,8 @@ def run(args: argparse.Namespace) -> int:
         0. A bad option, folder or table raises an ``AuvblocksError``, which
         ``auvblocks`` prints as one line with exit code 2.
     """
+    if args.folder is None or not args.folder.strip():
+        raise ParameterError("detection needs DIR, a campaign folder (auvblocks sweep --out DIR)")
     for option, value in (("--window", args.window), ("--roc-window", args.roc_window)):
         if value is not None and not value > 0:
             raise ParameterError(f"{option} must be a number of seconds > 0, got {value:g}")
