@@ -171,3 +171,21 @@ def test_sea_state_study_quick(tmp_path):
     assert cell["baseline"]["n"] == cell["proposed"]["n"] == 2 and cell["pairs"] == 2
     assert summary["failed"]["count"] == 0 and "runs, 0 failed" in out
     assert (tmp_path / "sea_state.png").stat().st_size > 10_000
+
+
+@pytest.mark.slow
+def test_fdi_study_quick(tmp_path):
+    out = _run(["analysis/fdi.py", "--quick", "--workers", "2", "--out", str(tmp_path)], tmp_path)
+    res = json.loads((tmp_path / "fdi.json").read_text())
+    assert set(res) >= {"goal", "goal_roc", "seas", "controllers", "controllers_paired", "cost"}
+    assert all(c["errors"] == 0 for c in res["cost"].values())
+    aft = res["goal"]["aft_50"]
+    assert aft["runs"] == 2 and aft["detected"] + aft["missed"] == 2
+    roc = res["goal_roc"]["aft_50"]
+    assert len(roc["false_alarm"]) == len(roc["detection"]) == len(roc["thresholds"])
+    assert 0.0 <= roc["auc"] <= 1.0
+    # every controller x detector cell of the paper's faults ran
+    assert set(res["controllers"]["paper_aft"]) == {"baseline", "proposed"}
+    assert set(res["controllers"]["paper_aft"]["proposed"]) == {"ideal", "model-based"}
+    assert "| aft_50 |" in (tmp_path / "fdi_tables.md").read_text() and "goal:" in out
+    assert (tmp_path / "fdi.png").stat().st_size > 10_000
