@@ -9,7 +9,8 @@ of the given sea state (head seas) and a first-order Gauss-Markov current (sigma
 m/s in speed, 0.1 rad in direction, correlation time 100 s) whose mean speed is fixed or
 drawn per seed from U(0, 0.5) m/s, its direction from U(0, 2 pi). A fault starts at
 30 s, when the vehicle is diving at about 16 m with both thrusters pushing; a faulty run
-lasts 45 s, a fault-free one 300 s. Seed ``i`` (``auvblocks.campaign.run_seed``) is the
+lasts 40 s (10 s after the onset), a fault-free one 300 s (120 s in the sea-state sweep).
+Seed ``i`` (``auvblocks.campaign.run_seed``) is the
 same sea, current path and sensor noise for every fault and controller of a cell, so
 the comparisons are paired.
 
@@ -29,10 +30,13 @@ Three parts:
     the model-based one, at sea state 2 with a 0.2 m/s current: how much of the
     proposed controller's advantage remains with a real detector.
 
-For the ROC, each run's record is replayed through the same detector offline
-(:func:`auvblocks.faults.detect_offline`, bit-for-bit the detector of the loop before its
-first declaration): a fault-free run's score is its largest decision statistic over the
-run, a faulty run's the largest in the 2 s after the onset.
+For the ROC over the CUSUM threshold h (THRESHOLDS), the records of the fault-free runs
+and of the 50 % losses are replayed through the same detector offline at each h
+(:func:`auvblocks.faults.detect_offline`), gate and confirmation included: a point is the
+share of fault-free runs with a declaration and the share of faulty runs declared within
+2 s of the onset. How often the replay at the loop's own h = 10 agrees with the loop's
+outcome is reported beside it. Runs are journalled (``DIR/fdi_<part>.jsonl``); a second
+call with the same ``--out`` runs only what is missing.
 
     python analysis/fdi.py [--quick] [--parts goal,seas,controllers] [-n N]
         [--paper-seeds M] [--workers W] [--out DIR]
@@ -48,7 +52,7 @@ import json
 import math
 import os
 import time
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 import matplotlib
@@ -62,12 +66,15 @@ HERE = Path(__file__).parent
 OUT = HERE / "out" / "fdi"
 SEED = 2023
 ONSET = 30.0
-FAULTY_DURATION = 45.0
+FAULTY_DURATION = 40.0
 FREE_DURATION = 300.0
+SEAS_FREE_DURATION = 120.0  # the fault-free runs of the sea-state sweep
 WINDOW = 2.0  # the goal's detection delay [s], and the ROC's window after the onset
 ACTUATORS = ("front", "aft", "surface")
 #: the CUSUM thresholds of the ROC (the detector's default is 10)
-THRESHOLDS = np.unique(np.r_[np.geomspace(1.0, 3000.0, 15), 10.0])
+THRESHOLDS = np.unique(np.r_[np.geomspace(1.0, 3000.0, 8), 10.0])
+#: the faults whose ROC is drawn (their runs, and the fault-free ones, are replayed)
+ROC_FAULTS = ("front_50", "aft_50", "surface_50")
 GOAL = {"delay_p95_s": 2.0, "isolation": 0.95, "false_alarms_per_10h": 1.0}
 
 
@@ -99,6 +106,14 @@ def mean_current(i: int, fixed: float | None) -> tuple[float, float]:
 
     speed, direction = uniforms(stream_key(SEED, "fdi_study", "current"), [2 * i, 2 * i + 1])
     return (0.5 * float(speed) if fixed is None else fixed), 2 * math.pi * float(direction)
+
+
+def _key(case: dict) -> tuple:
+    """What identifies a run of the study."""
+    return tuple(
+        case.get(k)
+        for k in ("part", "sample", "fault", "sea_state", "current", "controller", "detector")
+    )
 
 
 def run(case: dict) -> dict:
@@ -162,7 +177,7 @@ def run(case: dict) -> dict:
     m = paper_metrics(r)
     for name in ("depth_rms_m", "pitch_rms_deg", "pitch_post_fault_peak_deg"):
         row[name] = getattr(m, name, None)
-    if model_based:
+    if model_based and case.get("replay", True):
         # the same detector replayed offline at each CUSUM threshold of the ROC: did it
         # declare a fault before the onset (a false alarm), within 2 s after it?
         for j, h in enumerate(THRESHOLDS):
@@ -183,7 +198,9 @@ def cases(part: str, n: int, quick: bool) -> list[dict]:
     out = []
 
     def add(fault, state, current, controller="proposed", detector="model-based", **extra):
-        duration = extra.pop("duration", FREE_DURATION if fault == "none" else FAULTY_DURATION)
+        free = extra.pop("free_duration", FREE_DURATION)
+        duration = extra.pop("duration", free if fault == "none" else FAULTY_DURATION)
+        extra.setdefault("replay", fault == "none" or fault in ROC_FAULTS)
         if quick and "paper_fault" not in extra:
             duration = min(duration, 40.0)
         for i in range(n):
@@ -208,7 +225,7 @@ def cases(part: str, n: int, quick: bool) -> list[dict]:
     elif part == "seas":
         for state in (0, 2) if quick else (0, 1, 2, 3):
             for f in ("none", "front_50", "aft_50", "surface_50"):
-                add(f, state, None)
+                add(f, state, None, free_duration=SEAS_FREE_DURATION)
     elif part == "controllers":
         paper = {"aft": 50.0, "surface": 25.0}
         for fault, at in paper.items():
@@ -497,19 +514,43 @@ def main(argv: list[str] | None = None) -> dict:
     with ProcessPoolExecutor(max_workers=workers) as pool:
         for part in args.parts.split(","):
             todo = cases(part, m if part == "controllers" else n, args.quick)
+            journal = args.out / f"fdi_{part}.jsonl"
+            done = {}
+            if journal.exists() and not args.quick:  # resume: the runs already journalled
+                for line in journal.read_text().splitlines():
+                    try:
+                        row = json.loads(line)
+                    except json.JSONDecodeError:
+                        continue  # a torn last line
+                    done[_key(row)] = row
+            else:
+                journal.write_text("")
             start = time.perf_counter()
-            rows = list(pool.map(run, todo, chunksize=4))
+            rest = [c for c in todo if _key(c) not in done]
+            with journal.open("a") as fh:
+                futures = [pool.submit(run, c) for c in rest]
+                for fut in as_completed(futures):
+                    row = fut.result()
+                    done[_key(row)] = row
+                    fh.write(json.dumps(row) + "\n")
+                    fh.flush()
             wall = time.perf_counter() - start
-            df = pd.DataFrame(rows)
+            df = pd.DataFrame([done[_key(c)] for c in todo])
             df.to_csv(args.out / f"fdi_{part}.csv", index=False)
             dfs[part] = df
             cost[part] = {
-                "runs": len(rows),
+                "runs": len(todo),
+                "run_now": len(rest),
                 "wall_s": wall,
                 "mean_run_s": float(df["wall_s"].mean()),
                 "errors": int((df["status"] != "ok").sum()),
             }
-            print(f"{part}: {len(rows)} runs in {wall:.0f} s", flush=True)
+            print(f"{part}: {len(todo)} runs ({len(rest)} now) in {wall:.0f} s", flush=True)
+    # the parts not run now, from their tables of an earlier call
+    for part in ("goal", "seas", "controllers"):
+        f = args.out / f"fdi_{part}.csv"
+        if part not in dfs and f.exists() and not args.quick:
+            dfs[part] = pd.read_csv(f)
     res = summarise(dfs)
     res["cost"] = cost
     res["settings"] = {"seeds": n, "paper_seeds": m, "workers": workers, "quick": args.quick}
