@@ -17,6 +17,9 @@ each controller still keeps the paper's behaviour (criterion in ``KEEPS``).
     python analysis/digital_controller.py [--quick] [-n SEEDS] [--workers W] [--out DIR]
         [--linear-only] [--write-md PATH]
 
+Every run is journalled in ``DIR/runs.jsonl`` as it ends; a second call with the same
+``--out`` runs only the cases the journal lacks.
+
 ``--linear-only`` runs the linear part alone (it needs nothing beyond auvblocks.linear);
 the simulations need the digital controller (``Scenario.controller_rate``,
 ``actuator_feedback``) and the sensors (``Scenario.sensors``, ``seed``): without them the
@@ -229,6 +232,14 @@ def _scenario(case: dict):
         controller_rate=case["controller_rate"],
         actuator_feedback=case["actuator_feedback"],
         **kw,
+    )
+
+
+def _case_key(case: dict) -> tuple:
+    """What identifies a run of the study (its case fields)."""
+    return tuple(
+        case.get(k)
+        for k in ("case", "controller", "controller_rate", "noise", "actuator_feedback", "seed")
     )
 
 
@@ -605,8 +616,26 @@ def main(argv: list[str] | None = None) -> dict:
             measured=measured,
         )
         workers = args.workers or os.cpu_count() or 1
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            rows = list(pool.map(run_case, todo, chunksize=4))
+        # every run is journalled as it ends; a second call with the same --out runs only
+        # the cases the journal lacks (a torn last line is ignored)
+        journal = args.out / "runs.jsonl"
+        done: dict = {}
+        if journal.exists() and not args.quick:
+            for line in journal.read_text().splitlines():
+                try:
+                    row = json.loads(line)
+                except json.JSONDecodeError:
+                    continue
+                done[_case_key(row)] = row
+        else:
+            journal.write_text("")
+        rest = [c for c in todo if _case_key(c) not in done]
+        with ProcessPoolExecutor(max_workers=workers) as pool, journal.open("a") as fh:
+            for row in pool.map(run_case, rest, chunksize=4):
+                done[_case_key(row)] = row
+                fh.write(json.dumps(row) + "\n")
+                fh.flush()
+        rows = [done[_case_key(c)] for c in todo]
         (args.out / "runs.json").write_text(json.dumps(rows, indent=1))
         summary = summarise(rows)
         kept = lowest_kept_rates(summary)
