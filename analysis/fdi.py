@@ -188,7 +188,7 @@ def run(case: dict) -> dict:
             row[f"fa_{j}"] = bool(before.any())
             if onset is not None:
                 w = (rec.time >= onset) & (rec.time <= onset + WINDOW)
-                row[f"det_{j}"] = bool((declared & w).any())
+                row[f"det_{j}"] = bool((declared & w).any() and not before.any())
     row["wall_s"] = time.perf_counter() - start
     return row
 
@@ -260,12 +260,16 @@ def cell_summary(g: pd.DataFrame) -> dict:
     hours = float(ok["monitored_s"].sum()) / 3600.0
     out.update(false_alarms=alarms, monitored_h=hours)
     if len(faulty):
-        detected = faulty["delay"].notna()
+        # a run whose detector declared (wrongly) before the onset has its declaration
+        # latched: the fault itself is never detected, whatever the response's delay says
+        early = faulty["false_alarms"] > 0
+        detected = faulty["delay"].notna() & ~early
         delays = faulty.loc[detected, "delay"].to_numpy(float)
         # a run not detected counts as an infinite delay in the percentiles
         all_delays = np.where(detected, faulty["delay"].fillna(np.inf), np.inf)
         isolated = (faulty["isolated"] == faulty["true_actuator"]) & detected
         out.update(
+            declared_before_onset=int(early.sum()),
             detected=int(detected.sum()),
             missed=int((~detected).sum()),
             detected_within_2s=int((all_delays <= WINDOW).sum()),
@@ -301,7 +305,7 @@ def roc(free: pd.DataFrame, faulty: pd.DataFrame) -> dict:
     j10 = int(np.flatnonzero(THRESHOLDS == 10.0)[0])
     # how often the replay at the loop's threshold agrees with the loop's own outcome
     agree0 = (f0[f"fa_{j10}"].astype(bool) == (f0["false_alarms"] > 0)).mean()
-    in_loop = f1["delay"].notna() & (f1["delay"] <= WINDOW)
+    in_loop = f1["delay"].notna() & (f1["delay"] <= WINDOW) & (f1["false_alarms"] == 0)
     agree1 = (f1[f"det_{j10}"].astype(bool) == in_loop).mean()
     return {
         "thresholds": THRESHOLDS.tolist(),
