@@ -1,6 +1,7 @@
 """Detection metrics (auvblocks.sim.fdi_metrics) on synthetic cases with known answers."""
 
 import math
+from fractions import Fraction
 
 import numpy as np
 import pytest
@@ -137,10 +138,11 @@ def test_campaign_detection_agrees_with_campaign_metrics_and_counts_missed_runs(
     assert mb["missed_rate"] == pytest.approx(m.missed_rate)
     assert mb["detected_delay_median_s"] == pytest.approx(m.delay_median)
     assert mb["detected_delay_p95_s"] == pytest.approx(m.delay_p95)
-    # the missed run as a delay longer than any: 22 runs, p95 at position 19.95 of
-    # 0..21 lies between the two largest detected delays (1.9, 2.0), the median at 10.5
-    assert mb["delay_p95_s"] == pytest.approx(1.995)
-    assert mb["delay_median_s"] == pytest.approx(1.05)
+    # the missed run as a delay longer than any: of 22 runs, 95 % is 20.9 runs, so the
+    # 21st smallest delay (the largest detected, 2.0 s); 50 % is the 11th (1.0 s)
+    assert mb["delay_p95_s"] == 2.0
+    assert mb["delay_median_s"] == 1.0
+    assert mb["declared_before_onset"] == 0
     assert mb["false_alarms"] == m.false_alarms == 4 and mb["false_alarm_runs"] == 4
     assert mb["monitored_h"] == pytest.approx(m.fault_free_hours)
     assert mb["false_alarms_per_hour"] == pytest.approx(m.false_alarms_per_hour)
@@ -162,8 +164,11 @@ def test_campaign_detection_agrees_with_campaign_metrics_and_counts_missed_runs(
 
 
 def test_campaign_detection_missed_share_makes_the_p95_infinite():
-    # 19 detected + 1 missed: position 18.05 of 0..19 reaches the missed run
+    # 19 detected + 1 missed: 95 % of the runs were detected within 0.5 s
     rows = [_row("aft", 10.0, delay=0.5, isolated=AFT) for _ in range(19)] + [_row("aft", 10.0)]
+    assert fm.campaign_detection(pd.DataFrame(rows)).table["delay_p95_s"].iloc[0] == 0.5
+    # 18 detected + 2 missed: not 95 % within any delay
+    rows[0] = _row("aft", 10.0)
     t = fm.campaign_detection(pd.DataFrame(rows)).table.iloc[0]
     assert t["delay_p95_s"] == math.inf and t["detected_delay_p95_s"] == 0.5
     assert t["delay_median_s"] == 0.5 and t["fault_free_runs"] == 0
@@ -176,12 +181,35 @@ def test_campaign_detection_missed_share_makes_the_p95_infinite():
     assert free["false_alarms_per_hour"] == pytest.approx(2 / (120.0 / 3600.0))
 
 
+def test_a_declaration_before_the_onset_is_no_detection():
+    """The model-based detector latches a declaration: a false alarm before the onset that
+    is still declared there makes the response report a detection at the onset."""
+    rows = [
+        _row("aft", 10.0, delay=0.0, isolated=2.0, alarms=1),  # declared surface at 4 s
+        _row("aft", 10.0, delay=0.6, isolated=AFT),
+        _row(alarms=1),
+        _row(),
+    ]
+    df = pd.DataFrame(rows).assign(**{"detector.cusum_threshold": 4})
+    d = fm.campaign_detection(df)
+    t = d.table.iloc[0]
+    assert (t["detected"], t["missed"], t["declared_before_onset"]) == (1, 1, 1)
+    assert (t["correctly_isolated"], t["false_alarms"], t["false_alarm_runs"]) == (1, 2, 2)
+    np.testing.assert_array_equal(d.confusion_matrix().to_numpy(), [[1, 1]])  # aft, none
+    other = df.assign(**{"detector.cusum_threshold": 8, "false_alarms": 0.0})
+    pts = fm.campaign_roc(pd.concat([df, other])).points
+    assert pts["detection_rate"].tolist() == [1.0, 0.5] and pts["false_alarm_rate"].tolist() == [
+        0.0, 0.5
+    ]  # fmt: skip
+
+
 def test_campaign_detection_window_counts_late_detections_as_missed():
     rows = [_row("aft", 10.0, delay=1.0, isolated=AFT), _row("aft", 10.0, delay=3.0, isolated=AFT)]
     d = fm.campaign_detection(pd.DataFrame(rows), window=2.0)
     t = d.table.iloc[0]
     assert (t["detected"], t["missed"], t["correctly_isolated"]) == (1, 1, 1)
-    assert t["delay_median_s"] == math.inf and t["detected_delay_median_s"] == 1.0
+    # half the runs within 1 s (the median), not 95 % within any delay
+    assert t["delay_median_s"] == 1.0 and t["delay_p95_s"] == math.inf
     np.testing.assert_array_equal(d.confusion_matrix().to_numpy(), [[1, 1]])  # aft: aft, none
     assert fm.campaign_detection(pd.DataFrame(rows)).table["detected"].iloc[0] == 2
 
@@ -326,39 +354,35 @@ def test_campaign_functions_refuse_bad_input_before_work():
         d.confusion_matrix("x")
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=300, deadline=None)
 @given(
     st.lists(st.floats(0.0, 100.0), max_size=30),
     st.integers(0, 10),
-    st.integers(0, 100),
+    st.integers(0, 100) | st.floats(0.0, 100.0),
 )
-def test_censored_percentile_is_what_a_delay_longer_than_any_gives(delays, missed, q):
-    """A missed run is a delay longer than any: a very large one gives the same percentile
-    where it is finite, and one pulled towards it where it is infinite."""
+def test_censored_percentile_is_the_smallest_delay_covering_q_percent(delays, missed, q):
+    """Counted, not indexed: at least q % of all runs have a delay <= the result, and no
+    smaller delay of the sample covers q %; a missed run has a delay longer than any."""
     r = fm.censored_percentile(delays, missed, q)
-    if not delays and not missed:
+    n = len(delays) + missed
+    if n == 0:
         assert math.isnan(r)
         return
-    big = 1e6
-    s = float(np.percentile(np.concatenate((delays, np.full(missed, big))), q))
-    if missed == 0:
-        assert r == float(np.percentile(delays, q))
-    top = max(delays, default=0.0)
-    if math.isfinite(r):
-        assert abs(r - s) <= 1e-6 and r <= top
-    else:  # q integer: the weight on a missed neighbour is >= 1/100
-        assert s >= top + 0.0099 * (big - top)
+    sample = [*delays, *[math.inf] * missed]
+    covers = lambda v: Fraction(sum(x <= v for x in sample) * 100) >= Fraction(q) * n  # noqa: E731
+    assert r in sample and covers(r)
+    assert not any(covers(v) for v in sample if v < r)
 
 
 def test_censored_percentile_known_answers_and_refusals():
-    assert fm.censored_percentile(np.arange(1, 21) * 1.0, 0, 95) == np.percentile(
-        np.arange(1, 21), 95
-    )
-    assert fm.censored_percentile(np.arange(19) * 1.0, 1, 95) == math.inf  # 18.05 of 0..19
-    assert fm.censored_percentile(np.arange(20) * 1.0, 1, 95) == 19.0  # exactly 19 of 0..20
-    assert fm.censored_percentile([1.0, 2.0], 2, 50) == math.inf
-    assert fm.censored_percentile([1.0, 2.0, 3.0], 2, 50) == 3.0
+    assert fm.censored_percentile(np.arange(1, 21) * 1.0, 0, 95) == 19.0  # the 19th of 20
+    assert fm.censored_percentile(np.arange(19) * 1.0, 1, 95) == 18.0  # 19 of 20 detected
+    assert fm.censored_percentile(np.arange(18) * 1.0, 2, 95) == math.inf
+    assert fm.censored_percentile([1.0, 2.0], 2, 50) == 2.0
+    assert fm.censored_percentile([1.0, 2.0], 3, 50) == math.inf
     assert fm.censored_percentile([], 3, 0) == math.inf
+    # exactly 28 % of 25 is 7 runs: the 7th value (numpy's float position reads the 8th)
+    assert fm.censored_percentile(np.arange(25) * 1.0, 0, 28) == 6.0
     for bad, match in (
         (([-1.0], 0, 50), "delays"),
         (([1.0], -1, 50), "missed"),

@@ -9,7 +9,8 @@ axis) writes, next to the results,
     detected and missed runs, the detection delay's median and 95th percentile (a
     missed run counting as an infinite delay, and over the detected runs alone), false
     alarms per hour of fault-free monitored time, the isolation rate and the
-    confusion matrix;
+    confusion matrix (the definitions are those of
+    :func:`~auvblocks.sim.fdi_metrics.campaign_detection`);
 ``roc.json``, ``roc.png``
     when the detector's threshold (``detector.cusum_threshold``) is an axis of the
     campaign and each of its values has runs with and without a fault:
@@ -69,10 +70,12 @@ DESCRIPTION = """\
 Detection metrics of a campaign folder (auvblocks sweep --out DIR), finished or not:
   detection.json  per group of runs (default: per combination of the campaign's axes
                   other than the fault, its time, the seed and the Monte Carlo sample):
-                  detected and missed runs, detection delay median and 95th percentile
-                  (a missed run counting as an infinite delay; and over the detected runs
-                  alone), false alarms per hour of fault-free time (fault-free runs plus
-                  the time before the onset), isolation rate and confusion matrix
+                  detected and missed runs (a run that declared before the onset is
+                  missed), detection delay median and 95th percentile (the delay within
+                  which 50 % and 95 % of the faulty runs were detected, infinite past the
+                  missed share; and over the detected runs alone), false alarms per
+                  hour of fault-free time (fault-free runs plus the time before the
+                  onset), isolation rate and confusion matrix
   roc.json        when the threshold (--threshold, detector.cusum_threshold) is an axis
   roc.png         with runs with and without a fault at each value: the fraction of
                   fault-free runs with a false alarm against the fraction of faulty runs

@@ -368,6 +368,7 @@ _SUMMARY_COLUMNS = (
     "detected",
     "missed",
     "missed_rate",
+    "declared_before_onset",
     "delay_median_s",
     "delay_p95_s",
     "detected_delay_median_s",
@@ -395,11 +396,10 @@ def _pandas():
 def censored_percentile(delays: ArrayLike, missed: int, q: float) -> float:
     """A percentile of detection delays in which the missed runs count.
 
-    A missed run is a delay longer than any (infinite): the delays are ordered with the
-    missed runs last and the percentile is read by numpy's default (linear) rule. With
-    no missed run it is ``numpy.percentile(delays, q)``; it is ``inf`` as soon as the
-    rule reads a missed run, i.e. when ``q / 100 * (n - 1) > n_detected - 1`` for ``n``
-    runs in all.
+    The smallest delay within which at least ``q`` % of all the runs -- detected or
+    missed -- were detected: a missed run counts as a delay longer than any (infinite),
+    and the percentile is read without interpolation (numpy's ``"inverted_cdf"``
+    method). It is ``inf`` when more than ``100 - q`` % of the runs were missed.
 
     Parameters
     ----------
@@ -413,8 +413,8 @@ def censored_percentile(delays: ArrayLike, missed: int, q: float) -> float:
     Returns
     -------
     float
-        The percentile [s]; ``inf`` when it falls among the missed runs, NaN with no
-        run at all.
+        One of the delays [s], or ``inf`` when the percentile falls among the missed
+        runs; NaN with no run at all.
 
     Raises
     ------
@@ -424,12 +424,14 @@ def censored_percentile(delays: ArrayLike, missed: int, q: float) -> float:
 
     Notes
     -----
-    The 95th percentile of 20 runs with one missed is infinite (position 18.05 of
-    0..19 reaches the missed run); of 21 runs with one missed it is the largest
-    detected delay (position 19 exactly); the median is infinite once half the runs
-    are missed. The position is computed exactly (a rational number), so that a
-    percentile that falls exactly on the last detected run is not pushed into the
-    missed ones by rounding.
+    With ``n`` runs the percentile is the ``k``-th smallest delay, ``k = max(1,
+    ceil(q n / 100))``, the missed runs last; ``k`` is computed exactly (rational
+    arithmetic), where numpy's floating-point ``q / 100 * n`` may round up past an
+    integer (for ``n = 25``, ``q = 28``, numpy reads the 8th value, not the 7th).
+    "p95 <= 2 s" then means exactly "at least 95 % of the runs detected within 2 s":
+    of 20 runs with one missed the 95th percentile is the largest detected delay, with
+    two missed it is infinite. The median is the lower middle value with an even
+    number of runs.
 
     Examples
     --------
@@ -451,13 +453,8 @@ def censored_percentile(delays: ArrayLike, missed: int, q: float) -> float:
     n = d.size + int(missed)
     if n == 0:
         return math.nan
-    if math.ceil(Fraction(q) * (n - 1) / 100) >= d.size:
-        return math.inf
-    d = np.sort(d)
-    # the missed runs as the largest delay: the rule reads no further than the last
-    # detected run, so this changes nothing but keeps numpy's rounding of the position
-    # from reaching an infinite neighbour
-    return float(np.percentile(np.concatenate((d, np.full(int(missed), d[-1]))), q))
+    k = max(math.ceil(Fraction(q) * n / 100), 1)  # the k-th smallest, 1-based
+    return float(np.sort(d)[k - 1]) if k <= d.size else math.inf
 
 
 def _present(value: Any) -> bool:
@@ -566,7 +563,10 @@ def _runs(df: Any, window: float | None, caller: str) -> dict[str, NDArray]:
 
     names = {a.index: a.name for a in ACTUATOR_TABLE}
     faulty = np.array([lab is not None for lab in labels]) & ok
-    detected = faulty & np.isfinite(delay)
+    # a declaration before the onset is latched (the model-based detector keeps what it
+    # isolated), so the response's "detection" at the onset is that false alarm's
+    early = faulty & (false_alarms > 0)
+    detected = faulty & np.isfinite(delay) & ~early
     if window is not None:
         detected &= delay <= window
     isolated = np.array(
@@ -584,6 +584,7 @@ def _runs(df: Any, window: float | None, caller: str) -> dict[str, NDArray]:
         "faulty": faulty,
         "label": np.asarray(labels, dtype=object),
         "detected": detected,
+        "early": early,
         "delay": np.where(detected, delay, np.nan),
         "isolated": isolated,
         "false_alarms": np.where(ok, false_alarms, 0.0).astype(np.int64),
@@ -660,8 +661,10 @@ class CampaignDetection:
         ``runs`` (runs with status "ok"), ``failed`` (rows without metrics: errors and
         time-outs, left out of everything else), ``fault_free_runs``, ``faulty_runs``,
         ``detected``, ``missed``, ``missed_rate`` (missed / faulty runs),
-        ``delay_median_s`` and ``delay_p95_s`` (over the faulty runs, a missed run
-        counting as an infinite delay: :func:`censored_percentile`),
+        ``declared_before_onset`` (faulty runs with a false alarm before the onset:
+        missed, see :func:`campaign_detection`), ``delay_median_s`` and
+        ``delay_p95_s`` (over the faulty runs, a missed run counting as an infinite
+        delay: :func:`censored_percentile`),
         ``detected_delay_median_s`` and ``detected_delay_p95_s`` (over the detected
         runs only), ``false_alarms`` (declarations before the onset, or anywhere in a
         fault-free run), ``false_alarm_runs`` (runs with at least one),
@@ -814,10 +817,14 @@ def campaign_detection(
     -----
     The delays are the rows' ``reconfiguration_window_s`` (the declaration's time
     from the onset), so their resolution is the campaign's output sampling ``dt``. A
-    missed run enters ``delay_median_s`` and ``delay_p95_s`` as an infinite delay
-    (:func:`censored_percentile`): with more than 5 % of the faulty runs missed the
-    95th percentile is infinite, which is what a user who needs detection within a
-    bound must see; ``detected_delay_*`` give the delays of the detected runs alone.
+    faulty run that declared a fault before the onset (``false_alarms > 0``) is not
+    detected: the model-based detector latches what it isolated, so the declaration
+    the response finds at the onset is that false alarm's. A missed run enters
+    ``delay_median_s`` and ``delay_p95_s`` as an infinite delay
+    (:func:`censored_percentile`: the smallest delay within which at least 95 % of
+    the faulty runs were detected), so with more than 5 % missed the 95th percentile is
+    infinite; ``detected_delay_*`` are the detected runs' own median and 95th
+    percentile (numpy's linear rule, as :func:`campaign_metrics`).
 
     Examples
     --------
@@ -861,6 +868,7 @@ def campaign_detection(
                 "detected": int(hit.size),
                 "missed": missed,
                 "missed_rate": missed / faulty.size if faulty.size else nan,
+                "declared_before_onset": int(np.count_nonzero(r["early"][faulty])),
                 "delay_median_s": censored_percentile(delays, missed, 50.0),
                 "delay_p95_s": censored_percentile(delays, missed, 95.0),
                 "detected_delay_median_s": float(np.median(delays)) if delays.size else nan,
@@ -973,7 +981,8 @@ def campaign_roc(
 
     At each value of the threshold column: the fraction of fault-free runs that raised
     a false alarm, and the fraction of faulty runs detected within ``window`` of the
-    onset (the true fault and onset read as in :func:`campaign_detection`). The area
+    onset (the true fault, its onset and what counts as detected as in
+    :func:`campaign_detection`: a run that declared before the onset is not). The area
     under the curve is :func:`auc` of these points closed by (0, 0) -- a threshold
     no statistic reaches -- and (1, 1) -- one every run exceeds.
 
