@@ -265,7 +265,7 @@ def _report(summary: CampaignDetection, roc: CampaignRoc | None) -> str:
     """The summary and the areas as a plain-text table."""
     t = summary.table
     head = ["group", "runs", "failed", "detected", "missed", "delay med/p95 [s]",
-            "detected p95 [s]", "FA", "FA/h", "isolated"]  # fmt: skip
+            "detected p95 [s]", "FA", "FA/h", "isolation"]  # fmt: skip
     rows = []
     for i in range(len(t)):
         r = {c: t[c].iloc[i].item() if hasattr(t[c].iloc[i], "item") else t[c].iloc[i]
