@@ -13,6 +13,7 @@ from auvblocks.model.allocation import declared_fault_state
 from auvblocks.model.decisions import Cusum, Glr, SignatureMatrix, Threshold
 from auvblocks.model.observer import EffectivenessObserver
 from auvblocks.model.random import normals, stream_key
+from auvblocks.model.signals import K_HAT
 
 N = 1500  # 30 s at 50 Hz
 ONSET = 750  # 15 s
@@ -215,17 +216,15 @@ def test_model_based_detector_runs_in_the_loop():
     assert np.all(out["k_hat_a"][before] == 1.0) and np.all(out["delta"][before] == 0)
     assert np.all(np.abs(out["k_hat_a"][after] - 0.5) < 0.05)
     assert np.all(out["k_hat_f"] == 1.0) and np.all(out["k_hat_y"] == 1.0)
-    # the loop's declaration is the offline detector's on the recorded commands and states
-    # (the recorded samples are the integrator's dense output at the ticks: to 1e-8)
+    # the loop's declaration is the offline detector's on the recorded commands and states,
+    # at each tick the loop ran; without sensors the block reads the exact states, which
+    # the response holds to rounding (see the test without a DVL below)
     rec = dt.detect_offline(det, r)
     assert rec.isolation == "aft" and 30.0 < rec.isolation_time < 32.0
-    ticks = np.round(r.time / T)
-    on = np.abs(r.time / T - ticks) < 1e-9
-    last = {int(k): i for k, i in zip(ticks[on], np.flatnonzero(on), strict=True)}
-    idx = np.array([last[j] for j in range(len(rec.time))])
-    for i, s in enumerate(("k_hat_f", "k_hat_a", "k_hat_y")):
-        np.testing.assert_allclose(out[s][idx], rec.k_hat[:, i], rtol=1e-8, atol=0)
-    np.testing.assert_array_equal(out["delta"][idx], rec.delta)
+    k_loop, delta_loop = _loop_declaration(r)
+    np.testing.assert_array_equal(rec.time, np.arange(len(k_loop)) * T)
+    np.testing.assert_allclose(rec.k_hat, k_loop, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(rec.delta, delta_loop)
 
 
 def test_loop_refuses_a_detector_it_cannot_run():
@@ -353,3 +352,123 @@ def test_loop_with_sensors_gives_the_detector_the_suites_noise():
     mine = ModelBasedDetector(observer=EffectivenessObserver(measurement_noise={"u": 0.5}))
     blocks = diagram_blocks(LoopOptions(detector=mine, **base))
     np.testing.assert_array_equal(blocks["detector"].kernel.params, dt.block_parameters(mine))
+
+
+# ------------------------------------------- the replay of a run is its loop's detector
+_SEA = {"waves": (0.3, 7.5, np.pi), "current": 0.2}  # Hs [m], Tp [s], heading; speed [m/s]
+
+
+def _loop_declaration(r):
+    """The loop's k_hat (n, 3) and delta (n,) at each tick it ran: the last sample at every
+    tick time (a sample at a tick is written after the tick), the run's end excluded (the
+    tick there never ran)."""
+    t = np.asarray(r.time)
+    out = dict(zip(r.output_labels, np.asarray(r.outputs), strict=True))
+    ticks = np.round(t / T)
+    on = np.abs(t / T - ticks) < 1e-9
+    last = {int(k): i for k, i in zip(ticks[on], np.flatnonzero(on), strict=True)}
+    assert last.pop(max(last)) == t.size - 1
+    idx = np.array([last[j] for j in range(len(last))])
+    return np.column_stack([out[s][idx] for s in K_HAT]), out["delta"][idx]
+
+
+def _sea_run(detector, suite, seed, faults=(), duration=8.0):
+    import auvblocks as ab
+    from auvblocks.sea import Current, Waves
+
+    hs, tp, heading = _SEA["waves"]
+    sc = ab.Scenario(
+        controller="proposed",
+        detector=detector,
+        controller_rate=50.0,
+        sensors=suite,
+        seed=seed,
+        faults=list(faults),
+        duration=duration,
+        dt=T,
+        waves=Waves(Hs=hs, Tp=tp, heading=heading),
+        current=Current(speed=_SEA["current"]),
+    )
+    return ab.simulate(sc)
+
+
+def _sensitive_detector(**observer):
+    # declares at sea without a fault, and its declaration is the estimate itself (no latch,
+    # a gate and a confirmation of one tick): a replay that differs anywhere shows
+    return dt.ModelBasedDetector(
+        observer=EffectivenessObserver(**observer),
+        decision=Cusum(0.2, 2.0),
+        min_change=0.02,
+        latch=False,
+        confirm=T,
+    )
+
+
+def test_replay_at_sea_with_sensors_is_the_loops_declaration_bit_for_bit():
+    # sensors with whole-sample and fractional delays and lost messages, the attitude and
+    # the thruster feedback measured: the replay reads the same measurements as the block
+    import dataclasses
+
+    import auvblocks as ab
+
+    typical = ab.typical_sensors()
+    suite = dataclasses.replace(
+        typical,
+        dvl=dataclasses.replace(typical.dvl, delay=0.07, dropout=0.1),
+        imu=dataclasses.replace(typical.imu, delay=0.003),
+    )
+    det = _sensitive_detector(restoring="gvect", measure=("u", "v", "w", "p", "q", "r", "F_a"))
+    r = _sea_run(det, suite, seed=4)
+    k_loop, delta_loop = _loop_declaration(r)
+    assert np.sum(np.any(k_loop < 1.0, axis=1)) > 10  # the loop declared, often
+    assert len(np.unique(k_loop)) > 10
+    rec = dt.detect_offline(det.for_sensors(suite), r)
+    np.testing.assert_array_equal(rec.time, np.arange(len(k_loop)) * T)
+    np.testing.assert_array_equal(rec.k_hat, k_loop)
+    np.testing.assert_array_equal(rec.delta, delta_loop)
+
+
+def test_replay_of_a_fault_at_sea_is_the_loops_declaration_bit_for_bit():
+    import auvblocks as ab
+    from auvblocks.faults import Loss
+
+    det = dt.ModelBasedDetector()
+    r = _sea_run(det, "typical", seed=1, faults=[Loss("aft", at=2.0, effectiveness=0.5)])
+    k_loop, delta_loop = _loop_declaration(r)
+    rec = dt.detect_offline(det.for_sensors(ab.typical_sensors()), r)
+    assert rec.isolation == "aft" and 2.0 < rec.isolation_time < 4.0
+    assert np.sum(k_loop[:, 1] < 1.0) > 100  # the estimate, declared tick after tick
+    np.testing.assert_array_equal(rec.k_hat, k_loop)
+    np.testing.assert_array_equal(rec.delta, delta_loop)
+
+
+def test_replay_of_a_signal_no_sensor_measures_is_the_loops_to_rounding():
+    # without a DVL the block reads u, v, w exactly at its tick; the response's sample there
+    # is the integrator's dense output one ulp later at the ticks where the output grid's
+    # dt * j rounds above the clock's j / 50 (about one in eight): the replay sees states
+    # that differ in the last bits, and its k_hat differs from the loop's at that level
+    import dataclasses
+
+    import auvblocks as ab
+
+    suite = dataclasses.replace(ab.typical_sensors(), dvl=None)
+    det = _sensitive_detector()
+    r = _sea_run(det, suite, seed=4)
+    k_loop, delta_loop = _loop_declaration(r)
+    assert np.sum(np.any(k_loop < 1.0, axis=1)) > 10
+    rec = dt.detect_offline(det.for_sensors(suite), r)
+    np.testing.assert_allclose(rec.k_hat, k_loop, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(rec.delta, delta_loop)
+
+
+def test_replay_refuses_a_jittered_run():
+    from types import SimpleNamespace
+
+    import auvblocks as ab
+
+    sc = ab.Scenario(controller_rate=50.0, controller_jitter=0.001, duration=1.0, dt=T)
+    fake = SimpleNamespace(
+        time=np.arange(3) * T, outputs=np.zeros((1, 3)), output_labels=["u_f"], scenario=sc
+    )
+    with pytest.raises(ParameterError, match="controller_jitter = 0.001 s"):
+        dt.detect_offline(dt.ModelBasedDetector(), fake)

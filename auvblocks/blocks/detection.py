@@ -508,11 +508,32 @@ def detect_offline(
     """Run a model-based detector over a recorded run.
 
     Either ``source``, a response with named outputs (a
-    :class:`~auvblocks.sim.simulate.ScenarioResponse`: its samples at the detector's
-    ticks are used, the commands ``u_f u_a u_y`` and the measured signals read from
-    its outputs, exactly), or the arrays ``time``, ``commands``, ``measurements``
-    (columns in the order of ``detector.observer.measure``) and, when the observer
-    models the restoring forces, ``attitude`` (phi, theta).
+    :class:`~auvblocks.sim.simulate.ScenarioResponse`), or the arrays ``time``,
+    ``commands``, ``measurements`` (columns in the order of
+    ``detector.observer.measure``) and, when the observer models the restoring forces,
+    ``attitude`` (phi, theta).
+
+    From a response the detector reads what the vehicle's computer read, at each tick:
+
+    * the response's last sample at the tick's time (after an event there, and after
+      the tick: a loop with sampled blocks writes a sample at a tick once the tick has
+      run), so the commands ``u_f u_a u_y`` are those the tick sent and held until the
+      next one;
+    * for every signal the observer uses (and ``phi``, ``theta`` when it models the
+      restoring forces) the measurement ``<s>_m`` when the response has one (a loop
+      with sensors records the measurement of every signal its suite measures: noise,
+      delays, lost messages as the loop's detector saw them), else the signal itself;
+    * the ticks the loop ran: a response of a loop with sampled blocks (a digital
+      controller, sensors) ends before the ticks at its last instant run, so its last
+      sample is not replayed.
+
+    So the replay of a run whose loop had ``detector`` gives the loop's declaration
+    (``k_hat``, ``delta``) at every tick, bit for bit when every signal it uses is
+    measured; a signal no sensor measures is the exact state, which the response holds
+    to rounding only (at some ticks its sample is the integrator's dense output one
+    rounding step after the tick), and the replay then agrees to that level. With
+    sensors the loop's observer takes R from the suite (unless ``measurement_noise`` is
+    given): replay ``detector.for_sensors(suite)``, the detector the loop ran.
 
     Parameters
     ----------
@@ -523,6 +544,13 @@ def detect_offline(
     Returns
     -------
     DetectionRecord
+
+    Raises
+    ------
+    ParameterError
+        Both a response and arrays, or neither; a response without samples at every
+        tick, or of a scenario with ``controller_jitter`` (its computer sampled between
+        the response's samples); arrays of the wrong shape, spacing or values.
     """
     if not isinstance(detector, ModelBasedDetector):
         raise ParameterError(f"detector must be a ModelBasedDetector, got {shown(detector)}")
@@ -597,19 +625,35 @@ def detect_offline(
 
 
 def _from_response(detector: ModelBasedDetector, r: Any):
+    from .sensors import measured_name
+
     try:
         labels, outputs, t_all = list(r.output_labels), np.asarray(r.outputs), np.asarray(r.time)
     except AttributeError as exc:
         raise ParameterError(
             f"source must be a response with time, outputs and output_labels, got {shown(r)}"
         ) from exc
+    scenario = getattr(r, "scenario", None)
+    jitter = getattr(scenario, "controller_jitter", 0.0)
+    if jitter:
+        raise ParameterError(
+            f"the response's scenario has controller_jitter = {jitter:g} s: its computer "
+            "sampled at jittered instants, which the response's samples are not, so a "
+            "replay cannot read what its detector read; give the arrays instead (time=, "
+            "commands=, measurements=)"
+        )
     T = detector.sample_time
     ticks = np.round(t_all / T)
     on = np.abs(t_all / T - ticks) < 1e-7
-    # the last sample at each tick (after an event there)
+    # the last sample at each tick: after an event there, and after the tick itself (a
+    # loop writes a sample at a tick once its sampled blocks have run)
     idx = {}
     for i in np.flatnonzero(on):
         idx[int(ticks[i])] = i
+    if idx and _has_ticks(scenario) and idx[max(idx)] == t_all.size - 1:
+        # the run's last sample holds the outputs of the ticks before it: the ticks at the
+        # end of the horizon never ran
+        del idx[max(idx)]
     if not idx:
         raise ParameterError("the response has no sample at the detector's ticks")
     first, last = min(idx), max(idx)
@@ -621,15 +665,27 @@ def _from_response(detector: ModelBasedDetector, r: Any):
         )
     sel = np.array([idx[j] for j in range(first, last + 1)])
 
-    def col(name: str) -> NDArray[np.float64]:
-        if name not in labels:
-            raise ParameterError(f"the response has no output {name!r}")
-        return outputs[labels.index(name)][sel]
+    def col(name: str, measured: bool = True) -> NDArray[np.float64]:
+        # what the computer reads: the measurement when the response has one (a loop with
+        # sensors records the measurement of every signal its suite measures, and its
+        # detector reads those), else the signal itself
+        for s in (measured_name(name), name) if measured else (name,):
+            if s in labels:
+                return outputs[labels.index(s)][sel]
+        raise ParameterError(f"the response has no output {name!r}")
 
-    cmds = np.column_stack([col(s) for s in ("u_f", "u_a", "u_y")])
+    cmds = np.column_stack([col(s, measured=False) for s in COMMANDS])
     meas = np.column_stack([col(s) for s in detector.observer.measure])
     att = np.column_stack([col("phi"), col("theta")])
     return np.arange(first, last + 1) * T, cmds, meas, att
+
+
+def _has_ticks(scenario: Any) -> bool:
+    """Whether a response's scenario ran sampled blocks (a digital computer, sensors)."""
+    return scenario is not None and (
+        getattr(scenario, "controller_rate", None) is not None
+        or getattr(scenario, "sensors", None) is not None
+    )
 
 
 # ------------------------------------------------------------- the sampled block
