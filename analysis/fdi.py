@@ -30,11 +30,12 @@ Three parts:
     the model-based one, at sea state 2 with a 0.2 m/s current: how much of the
     proposed controller's advantage remains with a real detector.
 
-For the ROC over the CUSUM threshold h (THRESHOLDS), the records of the fault-free runs
-and of the 50 % losses are replayed through the same detector offline at each h
+For the ROCs over the CUSUM threshold h (THRESHOLDS, at the gate 0.2) and over the physical
+gate min_change (GATES, at h = 10), the records of the fault-free runs
+and of the 50 % losses are replayed through the same detector offline at each value
 (:func:`auvblocks.faults.detect_offline`), gate and confirmation included: a point is the
 share of fault-free runs with a declaration and the share of faulty runs declared within
-2 s of the onset. How often the replay at the loop's own h = 10 agrees with the loop's
+2 s of the onset. How often the replay at the loop's own setting agrees with the loop's
 outcome is reported beside it. Runs are journalled (``DIR/fdi_<part>.jsonl``); a second
 call with the same ``--out`` runs only what is missing.
 
@@ -72,7 +73,17 @@ SEAS_FREE_DURATION = 120.0  # the fault-free runs of the sea-state sweep
 WINDOW = 2.0  # the goal's detection delay [s], and the ROC's window after the onset
 ACTUATORS = ("front", "aft", "surface")
 #: the CUSUM thresholds of the ROC (the detector's default is 10)
-THRESHOLDS = np.unique(np.r_[np.geomspace(1.0, 3000.0, 8), 10.0])
+THRESHOLDS = (1.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1000.0)
+#: the physical gates min_change of the second ROC (at the default h = 10)
+GATES = (0.05, 0.1, 0.15, 0.2, 0.3, 0.4)
+#: the replays: label -> (CUSUM threshold, gate); h = 10 at gate 0.2 is the loop's own
+REPLAYS = {f"h{h:g}": (h, 0.2) for h in THRESHOLDS}
+REPLAYS.update({f"g{g:g}": (10.0, g) for g in GATES if g != 0.2})
+AXES = {
+    "h": [f"h{h:g}" for h in THRESHOLDS],
+    "gate": [f"g{g:g}" if g != 0.2 else "h10" for g in GATES],
+}
+AXIS_VALUES = {"h": THRESHOLDS, "gate": GATES}
 #: the faults whose ROC is drawn (their runs, and the fault-free ones, are replayed)
 ROC_FAULTS = ("front_50", "aft_50", "surface_50")
 GOAL = {"delay_p95_s": 2.0, "isolation": 0.95, "false_alarms_per_10h": 1.0}
@@ -180,8 +191,10 @@ def run(case: dict) -> dict:
     if model_based and case.get("replay", True):
         # the same detector replayed offline at each CUSUM threshold of the ROC: did it
         # declare a fault before the onset (a false alarm), within 2 s after it?
-        for j, h in enumerate(THRESHOLDS):
-            det = ModelBasedDetector(decision=Cusum(0.5, float(h), two_sided=False))
+        for j, (h, gate) in REPLAYS.items():
+            det = ModelBasedDetector(
+                decision=Cusum(0.5, float(h), two_sided=False), min_change=gate
+            )
             rec = detect_offline(det.for_sensors(ab.typical_sensors()), r)
             declared = (rec.k_hat < 1.0).any(axis=1)
             before = declared if onset is None else declared & (rec.time < onset)
@@ -286,34 +299,38 @@ def cell_summary(g: pd.DataFrame) -> dict:
     return out
 
 
-def roc(free: pd.DataFrame, faulty: pd.DataFrame) -> dict:
-    """ROC over the CUSUM threshold (THRESHOLDS) from the offline replays, and its AUC.
+def roc(free: pd.DataFrame, faulty: pd.DataFrame, axis: str = "h") -> dict:
+    """ROC over the CUSUM threshold (``axis="h"``) or the gate (``"gate"``), from the
+    offline replays, and its AUC.
 
-    A point per threshold: the fraction of fault-free runs with a declaration, the
-    fraction of faulty runs declared within 2 s of the onset; closed by (0, 0) and
-    (1, 1) for the AUC.
+    A point per value: the fraction of fault-free runs with a declaration, the fraction
+    of faulty runs declared within 2 s of the onset; closed by (0, 0) and (1, 1) for the
+    AUC.
     """
     from auvblocks.sim.fdi_metrics import auc
 
     f0 = free[free["status"] == "ok"]
     f1 = faulty[faulty["status"] == "ok"]
-    if not len(f0) or not len(f1) or "det_0" not in f1:
+    labels = AXES[axis]
+    if not len(f0) or not len(f1) or f"det_{labels[0]}" not in f1:
         return {}
-    fa = np.array([f0[f"fa_{j}"].astype(bool).mean() for j in range(len(THRESHOLDS))])
-    det = np.array([f1[f"det_{j}"].astype(bool).mean() for j in range(len(THRESHOLDS))])
-    x, y = np.r_[0.0, fa, 1.0], np.r_[0.0, det, 1.0]
-    j10 = int(np.flatnonzero(THRESHOLDS == 10.0)[0])
-    # how often the replay at the loop's threshold agrees with the loop's own outcome
-    agree0 = (f0[f"fa_{j10}"].astype(bool) == (f0["false_alarms"] > 0)).mean()
+    fa = np.array([f0[f"fa_{j}"].astype(bool).mean() for j in labels])
+    det = np.array([f1[f"det_{j}"].astype(bool).mean() for j in labels])
+    order = np.argsort(fa, kind="stable")
+    x, y = np.r_[0.0, fa[order], 1.0], np.r_[0.0, det[order], 1.0]
+    j0 = labels.index("h10")
+    # how often the replay at the loop's own setting agrees with the loop's outcome
+    agree0 = (f0["fa_h10"].astype(bool) == (f0["false_alarms"] > 0)).mean()
     in_loop = f1["delay"].notna() & (f1["delay"] <= WINDOW) & (f1["false_alarms"] == 0)
-    agree1 = (f1[f"det_{j10}"].astype(bool) == in_loop).mean()
+    agree1 = (f1["det_h10"].astype(bool) == in_loop).mean()
     return {
-        "thresholds": THRESHOLDS.tolist(),
+        "axis": axis,
+        "values": list(AXIS_VALUES[axis]),
         "false_alarm": fa.tolist(),
         "detection": det.tolist(),
         "auc": auc(x, y),
         "runs": [int(len(f0)), int(len(f1))],
-        "at_h10": {"false_alarm": float(fa[j10]), "detection": float(det[j10])},
+        "at_default": {"false_alarm": float(fa[j0]), "detection": float(det[j0])},
         "replay_agrees_with_loop": {"fault_free": float(agree0), "faulty": float(agree1)},
     }
 
@@ -333,7 +350,7 @@ def summarise(dfs: dict[str, pd.DataFrame]) -> dict:
             "per_10h": 10.0 * float(ok["false_alarms"].sum()) / hours if hours else None,
         }
         res["goal_roc"] = {
-            f: roc(free, g[g["fault"] == f]) for f in ("front_50", "aft_50", "surface_50")
+            f"{f}|{ax}": roc(free, g[g["fault"] == f], ax) for f in ROC_FAULTS for ax in AXES
         }
     if "seas" in dfs:
         s = dfs["seas"]
@@ -347,7 +364,9 @@ def summarise(dfs: dict[str, pd.DataFrame]) -> dict:
                 "false_alarms": int(ok["false_alarms"].sum()),
                 "monitored_h": hours,
                 "roc": {
-                    f: roc(free, g[g["fault"] == f]) for f in ("front_50", "aft_50", "surface_50")
+                    f"{f}|{ax}": roc(free, g[g["fault"] == f], ax)
+                    for f in ROC_FAULTS
+                    for ax in AXES
                 },
             }
     if "controllers" in dfs:
@@ -410,31 +429,26 @@ def tables(res: dict) -> str:
             f"{fa['false_alarms']} in {fa['monitored_h']:.1f} h = "
             f"{_f(fa['per_10h'])} per 10 h.",
             "",
-            "| 50 % loss | AUC | h = 10: fault-free runs alarmed | h = 10: detected in 2 s |"
-            " lowest h with no fault-free alarm: its detection in 2 s |"
-            " replay = loop at h = 10 (fault-free / faulty) |",
-            "|---|---|---|---|---|---|",
+            "| 50 % loss | ROC over | AUC | points (value: fault-free alarmed / detected in 2 s)"
+            " | replay = loop at h = 10, gate 0.2 (fault-free / faulty) |",
+            "|---|---|---|---|---|",
         ]
-        for f, r in res["goal_roc"].items():
+        for key, r in res["goal_roc"].items():
             if r:
-                clean = [
-                    (h, d)
-                    for h, a, d in zip(
-                        r["thresholds"], r["false_alarm"], r["detection"], strict=True
-                    )
-                    if a == 0.0
-                ]
-                first = f"h = {clean[0][0]:.3g}: {100 * clean[0][1]:.1f} %" if clean else "-"
+                f, ax = key.split("|")
+                pts = ", ".join(
+                    f"{v:g}: {100 * a:.1f} / {100 * d:.1f} %"
+                    for v, a, d in zip(r["values"], r["false_alarm"], r["detection"], strict=True)
+                )
                 lines.append(
-                    f"| {f} | {r['auc']:.4f} | {100 * r['at_h10']['false_alarm']:.1f} % | "
-                    f"{100 * r['at_h10']['detection']:.1f} % | {first} | "
+                    f"| {f} | {'CUSUM h' if ax == 'h' else 'gate'} | {r['auc']:.4f} | {pts} | "
                     f"{100 * r['replay_agrees_with_loop']['fault_free']:.1f} % / "
                     f"{100 * r['replay_agrees_with_loop']['faulty']:.1f} % |"
                 )
         lines.append("")
     if "seas" in res:
         lines += [
-            "| sea state | fault | runs | within 2 s | delay p95 (s) | isolated | AUC |"
+            "| sea state | fault | runs | within 2 s | delay p95 (s) | isolated | AUC (h / gate) |"
             " false alarms |",
             "|---|---|---|---|---|---|---|---|",
         ]
@@ -442,11 +456,12 @@ def tables(res: dict) -> str:
             for f, r in s["cells"].items():
                 if f == "none":
                     continue
-                a = s["roc"].get(f, {})
+                ah = s["roc"].get(f"{f}|h", {}).get("auc")
+                ag = s["roc"].get(f"{f}|gate", {}).get("auc")
                 lines.append(
                     f"| {state} | {f} | {r['runs']} | {r.get('detected_within_2s', '-')} | "
                     f"{_f(r.get('delay_p95_s'))} | {100 * r.get('isolation_rate', 0):.1f} % | "
-                    f"{_f(a.get('auc'), '.4f')} | "
+                    f"{_f(ah, '.3f')} / {_f(ag, '.3f')} | "
                     f"{s['false_alarms']} in {s['monitored_h']:.1f} h |"
                 )
         lines.append("")
@@ -487,9 +502,17 @@ def figure(res: dict, path: Path) -> None:
         return
     fig, axes = plt.subplots(1, len(panels), figsize=(3.6 * len(panels), 3.4), squeeze=False)
     for ax, (title, rocs) in zip(axes[0], panels, strict=True):
-        for f, r in rocs.items():
+        for key, r in rocs.items():
             if r:
-                ax.plot(r["false_alarm"], r["detection"], label=f"{f} (AUC {r['auc']:.3f})")
+                f, axis = key.split("|")
+                o = np.argsort(r["false_alarm"], kind="stable")
+                ax.plot(
+                    np.asarray(r["false_alarm"])[o],
+                    np.asarray(r["detection"])[o],
+                    "-o" if axis == "h" else "--s",
+                    ms=3,
+                    label=f"{f}, {'h' if axis == 'h' else 'gate'} (AUC {r['auc']:.3f})",
+                )
         ax.plot([0, 1], [0, 1], ":", color="0.6")
         ax.set_xscale("symlog", linthresh=1e-2)
         ax.set_xlabel("fault-free runs alarmed")

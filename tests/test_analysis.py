@@ -181,9 +181,12 @@ def test_fdi_study_quick(tmp_path):
     assert all(c["errors"] == 0 for c in res["cost"].values())
     aft = res["goal"]["aft_50"]
     assert aft["runs"] == 2 and aft["detected"] + aft["missed"] == 2
-    roc = res["goal_roc"]["aft_50"]
-    assert len(roc["false_alarm"]) == len(roc["detection"]) == len(roc["thresholds"])
-    assert 0.0 <= roc["auc"] <= 1.0
+    for axis in ("h", "gate"):
+        roc = res["goal_roc"][f"aft_50|{axis}"]
+        assert len(roc["false_alarm"]) == len(roc["detection"]) == len(roc["values"])
+        assert 0.0 <= roc["auc"] <= 1.0
+        # the replay at the loop's own setting is the loop's detector
+        assert roc["replay_agrees_with_loop"] == {"fault_free": 1.0, "faulty": 1.0}
     # every controller x detector cell of the paper's faults ran
     assert set(res["controllers"]["paper_aft"]) == {"baseline", "proposed"}
     assert set(res["controllers"]["paper_aft"]["proposed"]) == {"ideal", "model-based"}
