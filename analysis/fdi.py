@@ -1,18 +1,30 @@
 """Fault detection and isolation from measurements at sea: the study of issue 18 (item 4).
 
 Every run is the paper's dive (its reference and initial state, the proposed controller
-unless said otherwise) with the controller and the model-based detector at 50 Hz on the
-same computer (``controller_rate=50``, ``ModelBasedDetector()`` at its defaults: CUSUM
-drift 0.5, threshold 10, gate 0.2, 0.5 s confirmation; the observer's R from the
-sensors), the cited sensor suite (``sensors="typical"``), in a long-crested JONSWAP sea
-of the given sea state (head seas) and a first-order Gauss-Markov current (sigma 0.05
-m/s in speed, 0.1 rad in direction, correlation time 100 s) whose mean speed is fixed or
-drawn per seed from U(0, 0.5) m/s, its direction from U(0, 2 pi). A fault starts at
-30 s, when the vehicle is diving at about 16 m with both thrusters pushing; a faulty run
-lasts 40 s (10 s after the onset), a fault-free one 300 s (120 s in the sea-state sweep).
-Seed ``i`` (``auvblocks.campaign.run_seed``) is the
-same sea, current path and sensor noise for every fault and controller of a cell, so
-the comparisons are paired.
+unless said otherwise) with the controller at 50 Hz, the cited sensor suite
+(``sensors="typical"``), in a long-crested JONSWAP sea of the given sea state (head seas)
+and a first-order Gauss-Markov current (sigma 0.05 m/s in speed, 0.1 rad in direction,
+correlation time 100 s) whose mean speed is fixed or drawn per seed from U(0, 0.5) m/s,
+its direction from U(0, 2 pi). A fault starts at 30 s, when the vehicle dives at about
+16 m with both thrusters pushing; a faulty run lasts 40 s (10 s after the onset), a
+fault-free one 300 s (120 s in the sea-state sweep). Seed ``i``
+(``auvblocks.campaign.run_seed``) is the same sea, current path and sensor noise for
+every fault and controller of a cell, so the comparisons are paired.
+
+The detection settings. The model-based detector (``ModelBasedDetector``: an EKF of the
+heave/pitch loop with the actuators' effectiveness as states, R from the sensor suite,
+a one-sided CUSUM on each normalised effectiveness residual, the physical gate
+``min_change``, 0.5 s of confirmation) is judged at its defaults (h = 10, gate 0.2,
+velocity process noise 1e-6) and at the settings of three axes, one changed at a time:
+the CUSUM threshold h (THRESHOLDS), the gate (GATES) and the observer's velocity process
+noise (VELOCITY_NOISES: how much of the unmodelled wave force it lets the velocities
+absorb instead of the effectiveness). In the goal and seas parts the loop runs a detector
+that never declares (its CUSUM threshold is the largest allowed), and every setting is
+replayed offline on the run's record (:func:`auvblocks.faults.detect_offline`, bit for
+bit the loop's detector up to its first declaration): the first declaration is all the
+detection metrics read -- before the onset it is a false alarm (latched, so the fault
+is then not detected), after it the detection, correct when it names the faulty
+actuator.
 
 Three parts:
 
@@ -26,21 +38,16 @@ Three parts:
     actuator and fault-free runs.
 ``controllers``
     The paper's two faults (aft thruster lost at 50 s, control surface lost at 25 s,
-    300 s runs) with both controllers, the ideal detector of the paper (delay 0) and
-    the model-based one, at sea state 2 with a 0.2 m/s current: how much of the
-    proposed controller's advantage remains with a real detector.
+    300 s runs) with both controllers and, in the loop, the ideal detector of the paper
+    (delay 0) or a model-based one (default, and with velocity noise 1e-4), at sea state
+    2 with a 0.2 m/s current: how much of the proposed controller's advantage remains
+    with a real detector.
 
-For the ROCs over the CUSUM threshold h (THRESHOLDS, at the gate 0.2) and over the physical
-gate min_change (GATES, at h = 10), the records of the fault-free runs
-and of the 50 % losses are replayed through the same detector offline at each value
-(:func:`auvblocks.faults.detect_offline`), gate and confirmation included: a point is the
-share of fault-free runs with a declaration and the share of faulty runs declared within
-2 s of the onset. How often the replay at the loop's own setting agrees with the loop's
-outcome is reported beside it. Runs are journalled (``DIR/fdi_<part>.jsonl``); a second
-call with the same ``--out`` runs only what is missing.
+Runs are journalled (``DIR/fdi_<part>.jsonl``); a second call with the same ``--out``
+runs only what is missing.
 
     python analysis/fdi.py [--quick] [--parts goal,seas,controllers] [-n N]
-        [--paper-seeds M] [--workers W] [--out DIR]
+        [--seas-seeds K] [--paper-seeds M] [--workers W] [--out DIR]
 
 Writes ``DIR/fdi_<part>.csv`` (one row per run), ``DIR/fdi.json`` (every summary),
 ``DIR/fdi.png`` (ROC curves) and ``DIR/fdi_tables.md`` (the tables of the write-up).
@@ -72,20 +79,28 @@ FREE_DURATION = 300.0
 SEAS_FREE_DURATION = 120.0  # the fault-free runs of the sea-state sweep
 WINDOW = 2.0  # the goal's detection delay [s], and the ROC's window after the onset
 ACTUATORS = ("front", "aft", "surface")
-#: the CUSUM thresholds of the ROC (the detector's default is 10)
+#: the detector settings replayed: the CUSUM threshold h (the default 10), the physical
+#: gate min_change (0.2) and the observer's velocity process noise (1e-6), one at a time
 THRESHOLDS = (1.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1000.0)
-#: the physical gates min_change of the second ROC (at the default h = 10)
 GATES = (0.05, 0.1, 0.15, 0.2, 0.3, 0.4)
-#: the replays: label -> (CUSUM threshold, gate); h = 10 at gate 0.2 is the loop's own
-REPLAYS = {f"h{h:g}": (h, 0.2) for h in THRESHOLDS}
-REPLAYS.update({f"g{g:g}": (10.0, g) for g in GATES if g != 0.2})
+VELOCITY_NOISES = (1e-6, 1e-5, 1e-4, 1e-3)
+DEFAULT = (10.0, 0.2, 1e-6)
+#: label -> (h, gate, velocity noise); "default" is the detector's defaults
+CONFIGS = {"default": DEFAULT}
+CONFIGS.update({f"h{h:g}": (h, 0.2, 1e-6) for h in THRESHOLDS if h != 10.0})
+CONFIGS.update({f"g{g:g}": (10.0, g, 1e-6) for g in GATES if g != 0.2})
+CONFIGS.update({f"v{v:g}": (10.0, 0.2, v) for v in VELOCITY_NOISES if v != 1e-6})
 AXES = {
-    "h": [f"h{h:g}" for h in THRESHOLDS],
-    "gate": [f"g{g:g}" if g != 0.2 else "h10" for g in GATES],
+    "h": [f"h{h:g}" if h != 10.0 else "default" for h in THRESHOLDS],
+    "gate": [f"g{g:g}" if g != 0.2 else "default" for g in GATES],
+    "velocity_noise": [f"v{v:g}" if v != 1e-6 else "default" for v in VELOCITY_NOISES],
 }
-AXIS_VALUES = {"h": THRESHOLDS, "gate": GATES}
-#: the faults whose ROC is drawn (their runs, and the fault-free ones, are replayed)
+AXIS_VALUES = {"h": THRESHOLDS, "gate": GATES, "velocity_noise": VELOCITY_NOISES}
+#: the faults whose ROCs are drawn
 ROC_FAULTS = ("front_50", "aft_50", "surface_50")
+#: the detector in the loop of the goal and seas parts: it never declares (its CUSUM
+#: threshold is the largest allowed), so the replays see the loop no declaration changed
+SILENT_H = 1e6
 GOAL = {"delay_p95_s": 2.0, "isolation": 0.95, "false_alarms_per_10h": 1.0}
 
 
@@ -127,8 +142,30 @@ def _key(case: dict) -> tuple:
     )
 
 
+def detector(label: str):
+    """The model-based detector of a CONFIGS label (R from the typical sensors)."""
+    import auvblocks as ab
+    from auvblocks.faults import ModelBasedDetector
+    from auvblocks.model.decisions import Cusum
+    from auvblocks.model.observer import EffectivenessObserver
+
+    h, gate, vn = CONFIGS[label]
+    det = ModelBasedDetector(
+        observer=EffectivenessObserver(velocity_noise=vn),
+        decision=Cusum(0.5, h, two_sided=False),
+        min_change=gate,
+    )
+    return det.for_sensors(ab.typical_sensors())
+
+
 def run(case: dict) -> dict:
-    """One run: the in-loop detection metrics, the offline scores, the paper's metrics."""
+    """One run: the paper's metrics, and the detection of every replayed setting.
+
+    ``case["detector"]``: ``"silent"`` (goal and seas: the loop's detector never
+    declares; every CONFIGS setting is replayed offline, exact up to its first
+    declaration, which is all the detection metrics read), ``"ideal"`` (the paper's
+    oracle, no delay) or a CONFIGS label (that detector in the loop, reconfiguring).
+    """
     import auvblocks as ab
     from auvblocks.faults import Detector, ModelBasedDetector, detect_offline
     from auvblocks.model.decisions import Cusum
@@ -140,10 +177,16 @@ def run(case: dict) -> dict:
     kw: dict = {}
     if case.get("paper_fault"):
         kw = {"fault": case["paper_fault"], "fault_time": case["paper_time"]}
+        actuator = {"aft": 1, "surface": 2}[case["paper_fault"]]
     elif spec is not None:
         kw = {"faults": spec}
-    model_based = case["detector"] == "model-based"
-    det = ModelBasedDetector() if model_based else Detector(delay=0.0)
+    label = case["detector"]
+    if label == "silent":
+        det = ModelBasedDetector(decision=Cusum(0.5, SILENT_H, two_sided=False))
+    elif label == "ideal":
+        det = Detector(delay=0.0)
+    else:
+        det = detector(label)
     speed, direction = mean_current(case["sample"], case["current"])
     hs, tp = sea_state(case["sea_state"])
     waves = None if hs == 0.0 else Waves(Hs=hs, Tp=tp, heading=math.pi)
@@ -174,46 +217,40 @@ def run(case: dict) -> dict:
         return row
     d = r.detection
     onset = d.fault_time
-    row.update(
-        status="ok",
-        error="",
-        onset=onset,
-        detection_time=d.detection_time,
-        delay=d.reconfiguration_window_s,
-        isolated=d.isolated_actuator,
-        true_actuator=actuator,
-        false_alarms=d.false_alarms,
-        monitored_s=float(case["duration"] if onset is None else onset),
-    )
+    row.update(status="ok", error="", onset=onset, true_actuator=actuator)
     m = paper_metrics(r)
     for name in ("depth_rms_m", "pitch_rms_deg", "pitch_post_fault_peak_deg"):
         row[name] = getattr(m, name, None)
-    if model_based and case.get("replay", True):
-        # the same detector replayed offline at each CUSUM threshold of the ROC: did it
-        # declare a fault before the onset (a false alarm), within 2 s after it?
-        for j, (h, gate) in REPLAYS.items():
-            det = ModelBasedDetector(
-                decision=Cusum(0.5, float(h), two_sided=False), min_change=gate
-            )
-            rec = detect_offline(det.for_sensors(ab.typical_sensors()), r)
+    if label == "silent":
+        row["silent_declared"] = d.detection_time is not None or d.false_alarms > 0
+        for c in CONFIGS:
+            rec = detect_offline(detector(c), r)
             declared = (rec.k_hat < 1.0).any(axis=1)
-            before = declared if onset is None else declared & (rec.time < onset)
-            row[f"fa_{j}"] = bool(before.any())
-            if onset is not None:
-                w = (rec.time >= onset) & (rec.time <= onset + WINDOW)
-                row[f"det_{j}"] = bool((declared & w).any() and not before.any())
+            if declared.any():
+                i = int(np.argmax(declared))
+                row[f"t_{c}"] = float(rec.time[i])
+                row[f"iso_{c}"] = int(np.argmin(rec.k_hat[i]))
+            else:
+                row[f"t_{c}"], row[f"iso_{c}"] = None, None
+    else:  # the loop's own detection
+        early = d.false_alarms > 0
+        row["t_loop"] = d.false_alarm_time if early else d.detection_time
+        row["iso_loop"] = None if early else d.isolated_actuator
     row["wall_s"] = time.perf_counter() - start
     return row
+
+
+#: the in-loop detectors of the controllers part (the ideal one and two real ones)
+LOOP_DETECTORS = ("ideal", "default", "v0.0001")
 
 
 def cases(part: str, n: int, quick: bool) -> list[dict]:
     """The runs of one part (see the module docstring)."""
     out = []
 
-    def add(fault, state, current, controller="proposed", detector="model-based", **extra):
+    def add(fault, state, current, controller="proposed", detector="silent", **extra):
         free = extra.pop("free_duration", FREE_DURATION)
         duration = extra.pop("duration", free if fault == "none" else FAULTY_DURATION)
-        extra.setdefault("replay", fault == "none" or fault in ROC_FAULTS)
         if quick and "paper_fault" not in extra:
             duration = min(duration, 40.0)
         for i in range(n):
@@ -237,19 +274,19 @@ def cases(part: str, n: int, quick: bool) -> list[dict]:
             add(f, 2, 0.2)
     elif part == "seas":
         for state in (0, 2) if quick else (0, 1, 2, 3):
-            for f in ("none", "front_50", "aft_50", "surface_50"):
+            for f in ("none", *ROC_FAULTS):
                 add(f, state, None, free_duration=SEAS_FREE_DURATION)
     elif part == "controllers":
         paper = {"aft": 50.0, "surface": 25.0}
         for fault, at in paper.items():
             for controller in ("baseline", "proposed"):
-                for detector in ("ideal", "model-based"):
+                for det in LOOP_DETECTORS:
                     add(
                         f"paper_{fault}",
                         2,
                         0.2,
                         controller,
-                        detector,
+                        det,
                         paper_fault=fault,
                         paper_time=at,
                         duration=60.0 if quick else 300.0,
@@ -264,222 +301,254 @@ def _q(v, q):
     return float(np.quantile(v, q)) if v.size else None
 
 
-def cell_summary(g: pd.DataFrame) -> dict:
-    """Detection metrics of one (sea, fault) cell of model-based runs."""
+def _col(g: pd.DataFrame, name: str) -> np.ndarray:
+    return pd.to_numeric(g[name], errors="coerce").to_numpy(float)
+
+
+def detection(g: pd.DataFrame, config: str) -> dict:
+    """Detection metrics of one cell's runs for one setting (``"loop"``: the loop's own).
+
+    A run's first declaration (time, actuator) is what counts: before the onset (or in
+    a fault-free run) it is a false alarm, and being latched it leaves the fault itself
+    undetected; at or after the onset it is the detection, correct when it names the
+    faulty actuator. A missed run counts as an infinite delay in the percentiles.
+    """
     ok = g[g["status"] == "ok"]
-    faulty = ok[ok["onset"].notna()]
-    out = {"runs": int(len(g)), "errors": int((g["status"] != "ok").sum())}
-    alarms = int(ok["false_alarms"].sum())
-    hours = float(ok["monitored_s"].sum()) / 3600.0
-    out.update(false_alarms=alarms, monitored_h=hours)
-    if len(faulty):
-        # a run whose detector declared (wrongly) before the onset has its declaration
-        # latched: the fault itself is never detected, whatever the response's delay says
-        early = faulty["false_alarms"] > 0
-        detected = faulty["delay"].notna() & ~early
-        delays = faulty.loc[detected, "delay"].to_numpy(float)
-        # a run not detected counts as an infinite delay in the percentiles
-        all_delays = np.where(detected, faulty["delay"].fillna(np.inf), np.inf)
-        isolated = (faulty["isolated"] == faulty["true_actuator"]) & detected
+    t = _col(ok, f"t_{config}")
+    onset = _col(ok, "onset")
+    dur = _col(ok, "duration")
+    free = np.isnan(onset)
+    declared = ~np.isnan(t)
+    false = declared & (free | (t < np.where(free, np.inf, onset)))
+    # monitored fault-free time: up to the first false alarm, the end, or the onset
+    end = np.where(free, dur, onset)
+    monitored = np.where(false, t, end)
+    out = {
+        "runs": int(len(g)),
+        "errors": int((g["status"] != "ok").sum()),
+        "false_alarm_runs": int(false.sum()),
+        "monitored_h": float(monitored.sum() / 3600.0),
+    }
+    out["false_alarms_per_10h"] = (
+        10.0 * out["false_alarm_runs"] / out["monitored_h"] if out["monitored_h"] else None
+    )
+    f = ~free
+    if f.any():
+        tf, of = t[f], onset[f]
+        det = ~np.isnan(tf) & (tf >= of)
+        delay = np.where(det, tf - of, np.inf)
+        iso = _col(ok, f"iso_{config}")[f]
+        true = _col(ok, "true_actuator")[f]
+        correct = det & (iso == true)
         out.update(
-            declared_before_onset=int(early.sum()),
-            detected=int(detected.sum()),
-            missed=int((~detected).sum()),
-            detected_within_2s=int((all_delays <= WINDOW).sum()),
-            delay_median_s=float(np.quantile(all_delays, 0.5, method="inverted_cdf")),
-            delay_p95_s=float(np.quantile(all_delays, 0.95, method="inverted_cdf")),
-            delay_median_detected_s=float(np.median(delays)) if delays.size else None,
-            isolated=int(isolated.sum()),
-            isolation_rate=float(isolated.mean()),
+            faulty_runs=int(f.sum()),
+            declared_before_onset=int((~np.isnan(tf) & (tf < of)).sum()),
+            detected=int(det.sum()),
+            within_2s=int((delay <= WINDOW).sum()),
+            delay_median_s=float(np.quantile(delay, 0.5, method="inverted_cdf")),
+            delay_p95_s=float(np.quantile(delay, 0.95, method="inverted_cdf")),
+            isolation_rate=float(correct.mean()),
             confusion={
-                str(k): int(v)
-                for k, v in faulty.loc[detected, "isolated"].value_counts().sort_index().items()
+                str(int(k)): int(v)
+                for k, v in zip(*np.unique(iso[det], return_counts=True), strict=True)
             },
         )
     return out
 
 
-def roc(free: pd.DataFrame, faulty: pd.DataFrame, axis: str = "h") -> dict:
-    """ROC over the CUSUM threshold (``axis="h"``) or the gate (``"gate"``), from the
-    offline replays, and its AUC.
+def goals(free: dict, faulty: dict) -> dict:
+    """The issue's three goals for one fault and setting: met or not, with the figures."""
+    p95, iso = faulty.get("delay_p95_s"), faulty.get("isolation_rate")
+    fa = free.get("false_alarms_per_10h")
+    return {
+        "delay_p95_s": p95,
+        "isolation_rate": iso,
+        "false_alarms_per_10h": fa,
+        "delay_met": p95 is not None and p95 <= GOAL["delay_p95_s"],
+        "isolation_met": iso is not None and iso >= GOAL["isolation"],
+        "false_alarms_met": fa is not None and fa <= GOAL["false_alarms_per_10h"],
+    }
 
-    A point per value: the fraction of fault-free runs with a declaration, the fraction
-    of faulty runs declared within 2 s of the onset; closed by (0, 0) and (1, 1) for the
-    AUC.
-    """
+
+def roc(free: pd.DataFrame, faulty: pd.DataFrame, axis: str) -> dict:
+    """ROC over one setting's axis: per value, the share of fault-free runs with a false
+    alarm and the share of faulty runs detected (correctly or not) within 2 s; the AUC
+    of the points closed by (0, 0) and (1, 1)."""
     from auvblocks.sim.fdi_metrics import auc
 
-    f0 = free[free["status"] == "ok"]
-    f1 = faulty[faulty["status"] == "ok"]
-    labels = AXES[axis]
-    if not len(f0) or not len(f1) or f"det_{labels[0]}" not in f1:
-        return {}
-    fa = np.array([f0[f"fa_{j}"].astype(bool).mean() for j in labels])
-    det = np.array([f1[f"det_{j}"].astype(bool).mean() for j in labels])
-    order = np.argsort(fa, kind="stable")
-    x, y = np.r_[0.0, fa[order], 1.0], np.r_[0.0, det[order], 1.0]
-    j0 = labels.index("h10")
-    # how often the replay at the loop's own setting agrees with the loop's outcome
-    agree0 = (f0["fa_h10"].astype(bool) == (f0["false_alarms"] > 0)).mean()
-    in_loop = f1["delay"].notna() & (f1["delay"] <= WINDOW) & (f1["false_alarms"] == 0)
-    agree1 = (f1["det_h10"].astype(bool) == in_loop).mean()
+    fa, det = [], []
+    for c in AXES[axis]:
+        a, b = detection(free, c), detection(faulty, c)
+        fa.append(a["false_alarm_runs"] / max(a["runs"] - a["errors"], 1))
+        det.append(b.get("within_2s", 0) / max(b.get("faulty_runs", 0), 1))
+    fa, det = np.array(fa), np.array(det)
+    o = np.argsort(fa, kind="stable")
     return {
         "axis": axis,
         "values": list(AXIS_VALUES[axis]),
         "false_alarm": fa.tolist(),
         "detection": det.tolist(),
-        "auc": auc(x, y),
-        "runs": [int(len(f0)), int(len(f1))],
-        "at_default": {"false_alarm": float(fa[j0]), "detection": float(det[j0])},
-        "replay_agrees_with_loop": {"fault_free": float(agree0), "faulty": float(agree1)},
+        "auc": auc(np.r_[0.0, fa[o], 1.0], np.r_[0.0, det[o], 1.0]),
     }
 
 
 def summarise(dfs: dict[str, pd.DataFrame]) -> dict:
     res: dict = {}
-    if "goal" in dfs:
-        g = dfs["goal"]
-        free = g[g["fault"] == "none"]
-        res["goal"] = {f: cell_summary(x) for f, x in g.groupby("fault")}
-        # the false-alarm rate over every run's fault-free time
-        ok = g[g["status"] == "ok"]
-        hours = float(ok["monitored_s"].sum()) / 3600.0
-        res["goal_false_alarms"] = {
-            "false_alarms": int(ok["false_alarms"].sum()),
-            "monitored_h": hours,
-            "per_10h": 10.0 * float(ok["false_alarms"].sum()) / hours if hours else None,
-        }
-        res["goal_roc"] = {
-            f"{f}|{ax}": roc(free, g[g["fault"] == f], ax) for f in ROC_FAULTS for ax in AXES
-        }
-    if "seas" in dfs:
-        s = dfs["seas"]
-        res["seas"] = {}
-        for state, g in s.groupby("sea_state"):
+    for part in ("goal", "seas"):
+        if part not in dfs:
+            continue
+        df = dfs[part]
+        silent = df.get("silent_declared")
+        res[f"{part}_silent_declared"] = (
+            int(silent.fillna(False).astype(bool).sum()) if (silent is not None) else 0
+        )
+        for state, g in df.groupby("sea_state"):
+            key = "goal" if part == "goal" else f"seas|{state}"
             free = g[g["fault"] == "none"]
-            ok = g[g["status"] == "ok"]
-            hours = float(ok["monitored_s"].sum()) / 3600.0
-            res["seas"][str(state)] = {
-                "cells": {f: cell_summary(x) for f, x in g.groupby("fault")},
-                "false_alarms": int(ok["false_alarms"].sum()),
-                "monitored_h": hours,
-                "roc": {
-                    f"{f}|{ax}": roc(free, g[g["fault"] == f], ax)
-                    for f in ROC_FAULTS
-                    for ax in AXES
-                },
-            }
+            cell: dict = {"settings": {}, "roc": {}, "goals": {}}
+            for c in CONFIGS:
+                per = {f: detection(x, c) for f, x in g.groupby("fault")}
+                # false alarms over all of the cell's fault-free time (runs and pre-onset)
+                per["all_fault_free_time"] = detection(g, c)
+                cell["settings"][c] = per
+                cell["goals"][c] = {
+                    f: goals(per["all_fault_free_time"], per[f]) for f in ROC_FAULTS if f in per
+                }
+            for f in ROC_FAULTS:
+                x = g[g["fault"] == f]
+                if len(x) and len(free):
+                    for ax in AXES:
+                        cell["roc"][f"{f}|{ax}"] = roc(free, x, ax)
+            res[key] = cell
     if "controllers" in dfs:
         c = dfs["controllers"]
         res["controllers"] = {}
         for (fault, ctrl, det), g in c.groupby(["fault", "controller", "detector"]):
             ok = g[g["status"] == "ok"]
             r = {"runs": int(len(g)), "errors": int((g["status"] != "ok").sum())}
-            for m in ("depth_rms_m", "pitch_rms_deg", "pitch_post_fault_peak_deg", "delay"):
-                r[m] = {"median": _q(ok[m], 0.5), "p95": _q(ok[m], 0.95)}
+            for m in ("depth_rms_m", "pitch_rms_deg", "pitch_post_fault_peak_deg"):
+                r[m] = {"median": _q(_col(ok, m), 0.5), "p95": _q(_col(ok, m), 0.95)}
+            if det != "ideal":
+                t = _col(ok, "t_loop") - _col(ok, "onset")
+                r["delay"] = {"median": _q(t, 0.5), "p95": _q(t, 0.95)}
+                r["isolation_rate"] = float(
+                    (_col(ok, "iso_loop") == _col(ok, "true_actuator")).mean()
+                )
             res["controllers"].setdefault(fault, {}).setdefault(ctrl, {})[det] = r
-        # paired: with which detector is the proposed controller's pitch RMS lower
         res["controllers_paired"] = {}
         for fault, g in c[c["status"] == "ok"].groupby("fault"):
             p = {}
-            for det in ("ideal", "model-based"):
+            for det in LOOP_DETECTORS:
                 x = g[g["detector"] == det].pivot(
                     index="sample", columns="controller", values="pitch_rms_deg"
                 )
-                x = x.dropna()
+                x = x.apply(pd.to_numeric, errors="coerce").dropna()
+                if not len(x):
+                    continue
                 p[det] = {
                     "pairs": int(len(x)),
                     "proposed_lower": int((x["proposed"] < x["baseline"]).sum()),
-                    "median_advantage_deg": float(np.median(x["baseline"] - x["proposed"]))
-                    if len(x)
-                    else None,
+                    "median_advantage_deg": float(np.median(x["baseline"] - x["proposed"])),
                 }
             res["controllers_paired"][fault] = p
     return res
 
 
 def _f(v, fmt=".3g"):
-    return "-" if v is None or (isinstance(v, float) and not np.isfinite(v)) else format(v, fmt)
+    if isinstance(v, float) and math.isinf(v):
+        return "∞"  # a percentile past the missed runs
+    return "-" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, fmt)
+
+
+def _pct(v):
+    return "-" if v is None else f"{100 * v:.1f} %"
 
 
 def tables(res: dict) -> str:
     lines = []
     if "goal" in res:
+        d = res["goal"]["settings"]["default"]
         lines += [
-            "| fault | runs | detected | within 2 s | delay median / p95 (s) | isolated |"
-            " false alarms (before onset) |",
+            "| fault | runs | declared before onset | detected | within 2 s |"
+            " delay median / p95 (s) | correctly isolated |",
             "|---|---|---|---|---|---|---|",
         ]
-        for f, r in res["goal"].items():
-            if f == "none":
+        for f in FAULTS:
+            if f == "none" or f not in d:
                 continue
+            r = d[f]
             lines.append(
-                f"| {f} | {r['runs']} | {r.get('detected', '-')} | "
-                f"{r.get('detected_within_2s', '-')} | {_f(r.get('delay_median_s'))} / "
-                f"{_f(r.get('delay_p95_s'))} | {100 * r.get('isolation_rate', 0):.1f} % | "
-                f"{r['false_alarms']} in {r['monitored_h']:.2f} h |"
+                f"| {f} | {r['runs']} | {r['declared_before_onset']} | {r['detected']} | "
+                f"{r['within_2s']} | {_f(r['delay_median_s'])} / {_f(r['delay_p95_s'])} | "
+                f"{_pct(r['isolation_rate'])} |"
             )
-        fa = res["goal_false_alarms"]
-        n = res["goal"].get("none", {})
+        a, n = d["all_fault_free_time"], d.get("none", {})
         lines += [
             "",
-            f"Fault-free runs: {n.get('runs')} x {FREE_DURATION:g} s, {n.get('false_alarms')} "
-            f"false alarms in {n.get('monitored_h', 0):.1f} h. All the cell's fault-free time "
-            f"(fault-free runs and the {ONSET:g} s before each onset): "
-            f"{fa['false_alarms']} in {fa['monitored_h']:.1f} h = "
-            f"{_f(fa['per_10h'])} per 10 h.",
+            f"Default detector: fault-free runs {n.get('runs')} x {FREE_DURATION:g} s, "
+            f"{n.get('false_alarm_runs')} with a false alarm; over all the cell's fault-free "
+            f"time ({a['monitored_h']:.1f} h) {a['false_alarm_runs']} false alarms = "
+            f"{_f(a['false_alarms_per_10h'])} per 10 h.",
             "",
-            "| 50 % loss | ROC over | AUC | points (value: fault-free alarmed / detected in 2 s)"
-            " | replay = loop at h = 10, gate 0.2 (fault-free / faulty) |",
-            "|---|---|---|---|---|",
         ]
-        for key, r in res["goal_roc"].items():
-            if r:
-                f, ax = key.split("|")
-                pts = ", ".join(
-                    f"{v:g}: {100 * a:.1f} / {100 * d:.1f} %"
-                    for v, a, d in zip(r["values"], r["false_alarm"], r["detection"], strict=True)
-                )
-                lines.append(
-                    f"| {f} | {'CUSUM h' if ax == 'h' else 'gate'} | {r['auc']:.4f} | {pts} | "
-                    f"{100 * r['replay_agrees_with_loop']['fault_free']:.1f} % / "
-                    f"{100 * r['replay_agrees_with_loop']['faulty']:.1f} % |"
-                )
-        lines.append("")
-    if "seas" in res:
+    for key in [k for k in res if k == "goal" or k.startswith("seas|")]:
+        cell = res[key]
+        title = (
+            "sea state 2, 0.2 m/s"
+            if key == "goal"
+            else (f"sea state {key.split('|')[1]}, U(0, 0.5) m/s")
+        )
         lines += [
-            "| sea state | fault | runs | within 2 s | delay p95 (s) | isolated | AUC (h / gate) |"
-            " false alarms |",
-            "|---|---|---|---|---|---|---|---|",
+            f"**Goals, {title}** (p95 delay <= 2 s, isolation >= 95 %, <= 1 false alarm per"
+            " 10 h; a missed run counts as an infinite delay: ∞ is more than 5 % missed)",
+            "",
+            "| setting (h, gate, velocity noise) | false alarms per 10 h |"
+            " front 50 %: p95 / isolated | aft 50 %: p95 / isolated |"
+            " surface 50 %: p95 / isolated | all three goals |",
+            "|---|---|---|---|---|---|",
         ]
-        for state, s in res["seas"].items():
-            for f, r in s["cells"].items():
-                if f == "none":
+        for c, gs in cell["goals"].items():
+            if not gs:
+                continue
+            h, gate, vn = CONFIGS[c]
+            fa = next(iter(gs.values()))["false_alarms_per_10h"]
+            parts = []
+            met = True
+            for f in ROC_FAULTS:
+                x = gs.get(f)
+                if x is None:
+                    parts.append("-")
                     continue
-                ah = s["roc"].get(f"{f}|h", {}).get("auc")
-                ag = s["roc"].get(f"{f}|gate", {}).get("auc")
-                lines.append(
-                    f"| {state} | {f} | {r['runs']} | {r.get('detected_within_2s', '-')} | "
-                    f"{_f(r.get('delay_p95_s'))} | {100 * r.get('isolation_rate', 0):.1f} % | "
-                    f"{_f(ah, '.3f')} / {_f(ag, '.3f')} | "
-                    f"{s['false_alarms']} in {s['monitored_h']:.1f} h |"
-                )
+                parts.append(f"{_f(x['delay_p95_s'])} s / {_pct(x['isolation_rate'])}")
+                met &= x["delay_met"] and x["isolation_met"] and x["false_alarms_met"]
+            lines.append(
+                f"| {c} ({h:g}, {gate:g}, {vn:g}) | {_f(fa)} | "
+                + " | ".join(parts)
+                + f" | {'met' if met else 'not met'} |"
+            )
+        lines.append("")
+        lines += ["| 50 % loss | AUC over h | over the gate | over the velocity noise |"]
+        lines.append("|---|---|---|---|")
+        for f in ROC_FAULTS:
+            aucs = [cell["roc"].get(f"{f}|{ax}", {}).get("auc") for ax in AXES]
+            lines.append(f"| {f} | " + " | ".join(_f(a, ".3f") for a in aucs) + " |")
         lines.append("")
     if "controllers" in res:
         lines += [
             "| fault | controller | detector | pitch RMS median / p95 (deg) |"
-            " post-fault peak median / p95 (deg) | delay median (s) |",
-            "|---|---|---|---|---|---|",
+            " post-fault peak median / p95 (deg) | delay median (s) | isolated |",
+            "|---|---|---|---|---|---|---|",
         ]
         for fault, cs in res["controllers"].items():
             for ctrl, ds in cs.items():
                 for det, r in ds.items():
+                    dl = r.get("delay", {})
                     lines.append(
                         f"| {fault} | {ctrl} | {det} | {_f(r['pitch_rms_deg']['median'])} / "
                         f"{_f(r['pitch_rms_deg']['p95'])} | "
                         f"{_f(r['pitch_post_fault_peak_deg']['median'])} / "
                         f"{_f(r['pitch_post_fault_peak_deg']['p95'])} | "
-                        f"{_f(r['delay']['median'])} |"
+                        f"{_f(dl.get('median'))} | {_pct(r.get('isolation_rate'))} |"
                     )
         lines += ["", "| fault | detector | pairs | proposed lower | median advantage (deg) |"]
         lines.append("|---|---|---|---|---|")
@@ -493,32 +562,32 @@ def tables(res: dict) -> str:
 
 
 def figure(res: dict, path: Path) -> None:
-    panels = []
-    if res.get("goal_roc"):
-        panels.append(("sea state 2, 0.2 m/s", res["goal_roc"]))
-    for state, s in res.get("seas", {}).items():
-        panels.append((f"sea state {state}, U(0, 0.5) m/s", s["roc"]))
-    if not panels:
+    cells = [k for k in res if k == "goal" or k.startswith("seas|")]
+    if not cells:
         return
-    fig, axes = plt.subplots(1, len(panels), figsize=(3.6 * len(panels), 3.4), squeeze=False)
-    for ax, (title, rocs) in zip(axes[0], panels, strict=True):
-        for key, r in rocs.items():
-            if r:
-                f, axis = key.split("|")
-                o = np.argsort(r["false_alarm"], kind="stable")
-                ax.plot(
-                    np.asarray(r["false_alarm"])[o],
-                    np.asarray(r["detection"])[o],
-                    "-o" if axis == "h" else "--s",
-                    ms=3,
-                    label=f"{f}, {'h' if axis == 'h' else 'gate'} (AUC {r['auc']:.3f})",
-                )
+    fig, axes = plt.subplots(
+        1, len(AXES), figsize=(3.8 * len(AXES), 3.4), squeeze=False, sharey=True
+    )
+    rocs = res.get("goal", res[cells[0]])["roc"]
+    for ax, axis in zip(axes[0], AXES, strict=True):
+        for f in ROC_FAULTS:
+            r = rocs.get(f"{f}|{axis}")
+            if not r:
+                continue
+            o = np.argsort(r["false_alarm"], kind="stable")
+            ax.plot(
+                np.asarray(r["false_alarm"])[o],
+                np.asarray(r["detection"])[o],
+                "-o",
+                ms=3,
+                label=f"{f} (AUC {r['auc']:.3f})",
+            )
         ax.plot([0, 1], [0, 1], ":", color="0.6")
-        ax.set_xscale("symlog", linthresh=1e-2)
-        ax.set_xlabel("fault-free runs alarmed")
-        ax.set_ylabel("faults detected within 2 s")
-        ax.set_title(title, fontsize=9)
+        ax.set_xlabel("fault-free runs with a false alarm")
+        ax.set_title(f"over the {axis.replace('_', ' ')}", fontsize=9)
         ax.legend(fontsize=7)
+    axes[0][0].set_ylabel("faults detected within 2 s")
+    fig.suptitle("ROC, " + ("sea state 2, 0.2 m/s" if "goal" in res else cells[0]), fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -528,7 +597,8 @@ def main(argv: list[str] | None = None) -> dict:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="CI smoke run: 2 seeds, short runs")
     p.add_argument("--parts", default="goal,seas,controllers")
-    p.add_argument("-n", type=int, default=500, help="seeds per cell of goal and seas (500)")
+    p.add_argument("-n", type=int, default=500, help="seeds per cell of the goal part (500)")
+    p.add_argument("--seas-seeds", type=int, default=None, help="seeds per seas cell (-n)")
     p.add_argument("--paper-seeds", type=int, default=100, help="seeds per controllers cell")
     p.add_argument("--workers", type=int, default=None, help="processes (default: cores)")
     p.add_argument("--out", type=Path, default=OUT)
@@ -540,7 +610,8 @@ def main(argv: list[str] | None = None) -> dict:
     workers = args.workers or os.cpu_count() or 1
     with ProcessPoolExecutor(max_workers=workers) as pool:
         for part in args.parts.split(","):
-            todo = cases(part, m if part == "controllers" else n, args.quick)
+            k = {"controllers": m, "seas": n if args.seas_seeds is None else args.seas_seeds}
+            todo = cases(part, 2 if args.quick else k.get(part, n), args.quick)
             journal = args.out / f"fdi_{part}.jsonl"
             done = {}
             if journal.exists() and not args.quick:  # resume: the runs already journalled
@@ -580,7 +651,13 @@ def main(argv: list[str] | None = None) -> dict:
             dfs[part] = pd.read_csv(f)
     res = summarise(dfs)
     res["cost"] = cost
-    res["settings"] = {"seeds": n, "paper_seeds": m, "workers": workers, "quick": args.quick}
+    res["run_settings"] = {
+        "seeds": n,
+        "seas_seeds": args.seas_seeds,
+        "paper_seeds": m,
+        "workers": workers,
+        "quick": args.quick,
+    }
     (args.out / "fdi.json").write_text(json.dumps(res, indent=2))
     figure(res, args.out / "fdi.png")
     (args.out / "fdi_tables.md").write_text(tables(res))

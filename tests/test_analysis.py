@@ -177,18 +177,21 @@ def test_sea_state_study_quick(tmp_path):
 def test_fdi_study_quick(tmp_path):
     out = _run(["analysis/fdi.py", "--quick", "--workers", "2", "--out", str(tmp_path)], tmp_path)
     res = json.loads((tmp_path / "fdi.json").read_text())
-    assert set(res) >= {"goal", "goal_roc", "seas", "controllers", "controllers_paired", "cost"}
+    assert {"goal", "seas|0", "seas|2", "controllers", "controllers_paired", "cost"} <= set(res)
     assert all(c["errors"] == 0 for c in res["cost"].values())
-    aft = res["goal"]["aft_50"]
-    assert aft["runs"] == 2 and aft["detected"] + aft["missed"] == 2
-    for axis in ("h", "gate"):
-        roc = res["goal_roc"][f"aft_50|{axis}"]
+    # the loop's silent detector never declared, so every replay saw the same loop
+    assert res["goal_silent_declared"] == res["seas_silent_declared"] == 0
+    aft = res["goal"]["settings"]["default"]["aft_50"]
+    assert aft["runs"] == aft["faulty_runs"] == 2
+    assert aft["detected"] + aft["declared_before_onset"] <= 2
+    for axis in ("h", "gate", "velocity_noise"):
+        roc = res["goal"]["roc"][f"aft_50|{axis}"]
         assert len(roc["false_alarm"]) == len(roc["detection"]) == len(roc["values"])
         assert 0.0 <= roc["auc"] <= 1.0
-        # the replay at the loop's own setting is the loop's detector
-        assert roc["replay_agrees_with_loop"] == {"fault_free": 1.0, "faulty": 1.0}
+    g = res["goal"]["goals"]["default"]["aft_50"]
+    assert set(g) >= {"delay_met", "isolation_met", "false_alarms_met"}
     # every controller x detector cell of the paper's faults ran
     assert set(res["controllers"]["paper_aft"]) == {"baseline", "proposed"}
-    assert set(res["controllers"]["paper_aft"]["proposed"]) == {"ideal", "model-based"}
+    assert set(res["controllers"]["paper_aft"]["proposed"]) == {"ideal", "default", "v0.0001"}
     assert "| aft_50 |" in (tmp_path / "fdi_tables.md").read_text() and "goal:" in out
     assert (tmp_path / "fdi.png").stat().st_size > 10_000
