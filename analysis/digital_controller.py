@@ -179,11 +179,20 @@ def measured_feedback_available() -> bool:
     return True
 
 
-def feedbacks(controller: str, noise: bool, measured: bool) -> tuple[str, ...]:
+#: the rate at which the on-board actuator model ("model") is also run with noise (at
+#: the others only with exact sensors): its noisy runs cost the most, and with exact
+#: sensors it already shows what the estimate does to the law
+MODEL_NOISE_RATE = 50.0
+
+
+def feedbacks(
+    controller: str, noise: bool, measured: bool, rate: float | None = MODEL_NOISE_RATE
+) -> tuple[str, ...]:
     """The actuator readings run: the baseline law reads none (one loop for all three)."""
     if controller == "baseline":
         return ("true",)
-    return ("true", "model") + (("measured",) if noise and measured else ())
+    model = ("model",) if not noise or rate == MODEL_NOISE_RATE else ()
+    return ("true", *model) + (("measured",) if noise and measured else ())
 
 
 def cases(
@@ -200,7 +209,7 @@ def cases(
         for c in CONTROLLERS:
             for r in rates:
                 for noisy in (False, True) if noise else (False,):
-                    for fb in feedbacks(c, noisy, measured):
+                    for fb in feedbacks(c, noisy, measured, r):
                         for s in range(seeds) if noisy else (0,):
                             out.append(
                                 {
@@ -521,7 +530,9 @@ def markdown(pred: dict, summary: dict | None, kept: dict | None, meta: dict) ->
     lines += [
         f"{meta['runs']} runs of {meta['duration']:g} s ({meta['failed']} failed, "
         f"{meta['wall_s']:.0f} s of worker time): the paper's metrics{noise}. The baseline "
-        "law reads no actuator output, so it is run with F, F_dot 'true' only.",
+        "law reads no actuator output, so it is run with F, F_dot 'true' only. The "
+        "on-board actuator model (F 'model') runs at every rate with exact sensors and, "
+        f"with noise, at {MODEL_NOISE_RATE:g} Hz only (its noisy runs cost the most).",
         "",
     ]
     if meta.get("noise_not_run"):
