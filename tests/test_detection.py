@@ -472,3 +472,25 @@ def test_replay_refuses_a_jittered_run():
     )
     with pytest.raises(ParameterError, match="controller_jitter = 0.001 s"):
         dt.detect_offline(dt.ModelBasedDetector(), fake)
+
+
+def test_arm_time_holds_the_decisions_at_rest_until_it_arms():
+    t, cmds, y = _fault_run(1, 0.5, noise=1.0)
+    free = dt.detect_offline(dt.ModelBasedDetector(), time=t, commands=cmds, measurements=y)
+    # armed after the onset (at 20 s): nothing fires or accumulates before, and the fault
+    # is still declared once it is armed, from statistics that start at zero
+    det = dt.ModelBasedDetector(arm_time=20.0)
+    assert det.arm_ticks == 1000
+    rec = dt.detect_offline(det, time=t, commands=cmds, measurements=y)
+    assert not rec.fired[:1000].any() and np.all(rec.statistics[:1000] == 0.0)
+    assert rec.statistics[1000].max() > 0.0
+    assert rec.isolation == "aft" and rec.detection_time >= 20.0
+    # the observer ran all along: its estimates are those of the unarmed detector's
+    np.testing.assert_array_equal(rec.estimate.state[:900], free.estimate.state[:900])
+    # armed before the onset: the same declaration as armed at once
+    early = dt.detect_offline(
+        dt.ModelBasedDetector(arm_time=5.0), time=t, commands=cmds, measurements=y
+    )
+    assert early.isolation == free.isolation and early.detection_time == free.detection_time
+    with pytest.raises(ParameterError, match="ModelBasedDetector.arm_time"):
+        dt.ModelBasedDetector(arm_time=-1.0)

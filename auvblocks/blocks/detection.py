@@ -203,6 +203,12 @@ class ModelBasedDetector(FaultDetection):
         The fired residuals must match one fault's column for this long before it is
         isolated [s], in [0, 60] (default 0.5; at least one tick): while a fault
         appears, the estimates of the other actuators move too for a moment.
+    arm_time : float, optional
+        The detector is armed this long after its first tick [s], in [0, 3600]
+        (default 0: armed at once). Before, the observer runs (its estimates settle
+        through the start-up transient) but no residual fires, and the decisions'
+        statistics are held at zero, so they start from rest when it arms. A fault
+        before it is armed is declared after, if the residuals still show it.
     """
 
     observer: _ob.EffectivenessObserver = field(default_factory=_ob.EffectivenessObserver)
@@ -212,6 +218,7 @@ class ModelBasedDetector(FaultDetection):
     threshold: float = 0.0
     latch: bool = True
     confirm: float = 0.5
+    arm_time: float = 0.0
 
     uses_truth: ClassVar[bool] = False
 
@@ -259,10 +266,20 @@ class ModelBasedDetector(FaultDetection):
         object.__setattr__(
             self, "confirm", real(self.confirm, "ModelBasedDetector.confirm", lo=0.0, hi=60.0)
         )
+        object.__setattr__(
+            self,
+            "arm_time",
+            real(self.arm_time, "ModelBasedDetector.arm_time", lo=0.0, hi=3600.0),
+        )
         if not isinstance(self.latch, bool):
             raise ParameterError(
                 f"ModelBasedDetector.latch must be a bool, got {shown(self.latch)}"
             )
+
+    @property
+    def arm_ticks(self) -> int:
+        """``arm_time`` in ticks: the first tick index at which residuals may fire."""
+        return round(self.arm_time / self.sample_time)
 
     @property
     def confirm_ticks(self) -> int:
@@ -338,7 +355,14 @@ class ModelBasedDetector(FaultDetection):
             "col_act": col_act,
             "col_loss": col_loss,
             "gate": self.min_change * scale,
-            "settings": np.array([self.threshold, float(self.latch), float(self.confirm_ticks)]),
+            "settings": np.array(
+                [
+                    self.threshold,
+                    float(self.latch),
+                    float(self.confirm_ticks),
+                    float(self.arm_ticks),
+                ]
+            ),
         }
 
 
@@ -363,7 +387,7 @@ def detector_declare(x, P, D, iso, y, prm, R, codes, dp, S, col_act, col_loss, g
 
     ``D`` (n_res, state size) holds the decisions' states, ``iso`` (4,) the isolated
     column (-1: none), the tick count, the candidate column and for how many ticks
-    in a row it has matched; ``out`` receives the observer's outputs
+    in a row it has matched; ``st`` = [threshold, latch, confirm ticks, arm ticks]; ``out`` receives the observer's outputs
     (:func:`~auvblocks.model.observer.ekf_correct`), then per residual the statistic and
     whether it fired, then the isolated column, k_hat (3) and delta.
     """
@@ -373,9 +397,15 @@ def detector_declare(x, P, D, iso, y, prm, R, codes, dp, S, col_act, col_loss, g
     nob = n + 8 + ny
     _ob.ekf_correct(x, P, y, prm, R, codes, _k.sub(out, 0, nob))
     fired = np.zeros(nres)
+    armed = iso[1] >= st[3]  # the tick count against arm_time's ticks
     for i in range(nres):
         z = out[n + i]
-        alarm = decision_step(dp, D[i], z)
+        if armed:
+            alarm = decision_step(dp, D[i], z)
+        else:  # not armed yet: the statistics rest at zero
+            for j in range(D.shape[1]):
+                D[i, j] = 0.0
+            alarm = 0.0
         if i < 3:
             moved = (1.0 - x[12 + i]) >= gate[i]
         else:

@@ -121,6 +121,7 @@ FAULT_PARAMS = (
     "detector.threshold",
     "detector.min_change",
     "detector.confirm",
+    "detector.arm_time",
     "detector.cusum_drift",
     "detector.cusum_threshold",
     "model_vehicle",
@@ -129,12 +130,14 @@ FAULT_PARAMS = (
 DETECTOR_KINDS = ("ideal", "model-based")
 #: The model-based detector's case parameters and their defaults: ``detector.min_change``
 #: (the physical gate, in [0, 1]), ``detector.confirm`` (isolation confirmation [s]),
+#: ``detector.arm_time`` (how long after the start it arms [s]),
 #: ``detector.cusum_drift`` and ``detector.cusum_threshold`` (its one-sided CUSUM on each
 #: normalised residual). Its observer ticks at ``controller_rate`` (50 Hz unless the case
 #: sets it) and models the loop's ``coriolis`` and ``restoring``.
 DETECTOR_PARAMS = {
     "min_change": 0.2,
     "confirm": 0.5,
+    "arm_time": 0.0,
     "cusum_drift": 0.5,
     "cusum_threshold": 10.0,
 }
@@ -506,6 +509,7 @@ def case_detector(params: Mapping[str, Any], scenario: dict[str, Any]) -> Any:
         min_change=values["min_change"],
         threshold=params.get("threshold", 0.0),
         confirm=values["confirm"],
+        arm_time=values["arm_time"],
     )
 
 

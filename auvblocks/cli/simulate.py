@@ -123,7 +123,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "model-based (an observer of the commands and the measurements, CUSUM decisions, "
         "isolation; it runs digitally at --controller-rate, 50 Hz unless set, which makes "
         "the whole controller digital at that rate); its parameters "
-        "as --param detector.min_change=0.2, detector.confirm=0.5, "
+        "as --param detector.min_change=0.2, detector.confirm=0.5, detector.arm_time=0, "
         "detector.cusum_drift=0.5, detector.cusum_threshold=10, detector.threshold=0",
     )
     add(
