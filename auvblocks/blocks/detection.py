@@ -387,9 +387,10 @@ def detector_declare(x, P, D, iso, y, prm, R, codes, dp, S, col_act, col_loss, g
 
     ``D`` (n_res, state size) holds the decisions' states, ``iso`` (4,) the isolated
     column (-1: none), the tick count, the candidate column and for how many ticks
-    in a row it has matched; ``st`` = [threshold, latch, confirm ticks, arm ticks]; ``out`` receives the observer's outputs
-    (:func:`~auvblocks.model.observer.ekf_correct`), then per residual the statistic and
-    whether it fired, then the isolated column, k_hat (3) and delta.
+    in a row it has matched; ``st`` = [threshold, latch, confirm ticks, arm ticks];
+    ``out`` receives the observer's outputs (:func:`~auvblocks.model.observer.ekf_correct`),
+    then per residual the statistic and whether it fired, then the isolated column, k_hat
+    (3) and delta.
     """
     n = x.shape[0]
     ny = codes.shape[0]
