@@ -80,16 +80,20 @@ SEAS_FREE_DURATION = 120.0  # the fault-free runs of the sea-state sweep
 WINDOW = 2.0  # the goal's detection delay [s], and the ROC's window after the onset
 ACTUATORS = ("front", "aft", "surface")
 #: the detector settings replayed: the CUSUM threshold h (the default 10), the physical
-#: gate min_change (0.2) and the observer's velocity process noise (1e-6), one at a time
+#: gate min_change (0.2), the observer's velocity process noise (1e-6) and the arm time
+#: (0 s), one at a time; and "tuned", the gate and the arm time changed together
 THRESHOLDS = (1.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1000.0)
 GATES = (0.05, 0.1, 0.15, 0.2, 0.3, 0.4)
 VELOCITY_NOISES = (1e-6, 1e-5, 1e-4, 1e-3)
-DEFAULT = (10.0, 0.2, 1e-6)
-#: label -> (h, gate, velocity noise); "default" is the detector's defaults
+ARM_TIMES = (0.0, 5.0, 10.0, 20.0)
+DEFAULT = (10.0, 0.2, 1e-6, 0.0)
+#: label -> (h, gate, velocity noise, arm time); "default" is the detector's defaults
 CONFIGS = {"default": DEFAULT}
-CONFIGS.update({f"h{h:g}": (h, 0.2, 1e-6) for h in THRESHOLDS if h != 10.0})
-CONFIGS.update({f"g{g:g}": (10.0, g, 1e-6) for g in GATES if g != 0.2})
-CONFIGS.update({f"v{v:g}": (10.0, 0.2, v) for v in VELOCITY_NOISES if v != 1e-6})
+CONFIGS.update({f"h{h:g}": (h, 0.2, 1e-6, 0.0) for h in THRESHOLDS if h != 10.0})
+CONFIGS.update({f"g{g:g}": (10.0, g, 1e-6, 0.0) for g in GATES if g != 0.2})
+CONFIGS.update({f"v{v:g}": (10.0, 0.2, v, 0.0) for v in VELOCITY_NOISES if v != 1e-6})
+CONFIGS.update({f"a{a:g}": (10.0, 0.2, 1e-6, a) for a in ARM_TIMES if a != 0.0})
+CONFIGS["tuned"] = (10.0, 0.3, 1e-6, 10.0)
 AXES = {
     "h": [f"h{h:g}" if h != 10.0 else "default" for h in THRESHOLDS],
     "gate": [f"g{g:g}" if g != 0.2 else "default" for g in GATES],
@@ -149,11 +153,12 @@ def detector(label: str):
     from auvblocks.model.decisions import Cusum
     from auvblocks.model.observer import EffectivenessObserver
 
-    h, gate, vn = CONFIGS[label]
+    h, gate, vn, arm = CONFIGS[label]
     det = ModelBasedDetector(
         observer=EffectivenessObserver(velocity_noise=vn),
         decision=Cusum(0.5, h, two_sided=False),
         min_change=gate,
+        arm_time=arm,
     )
     return det.for_sensors(ab.typical_sensors())
 
@@ -241,7 +246,7 @@ def run(case: dict) -> dict:
 
 
 #: the in-loop detectors of the controllers part (the ideal one and two real ones)
-LOOP_DETECTORS = ("ideal", "default", "v0.0001")
+LOOP_DETECTORS = ("ideal", "default", "tuned")
 
 
 def cases(part: str, n: int, quick: bool) -> list[dict]:
@@ -411,8 +416,10 @@ def summarise(dfs: dict[str, pd.DataFrame]) -> dict:
                 # false alarms over all of the cell's fault-free time (runs and pre-onset)
                 per["all_fault_free_time"] = detection(g, c)
                 cell["settings"][c] = per
+                # the false-alarm rate from the fault-free runs alone: with common random
+                # numbers a faulty run is the fault-free run of its seed until the onset
                 cell["goals"][c] = {
-                    f: goals(per["all_fault_free_time"], per[f]) for f in ROC_FAULTS if f in per
+                    f: goals(per.get("none", {}), per[f]) for f in ROC_FAULTS if f in per
                 }
             for f in ROC_FAULTS:
                 x = g[g["fault"] == f]
@@ -482,13 +489,14 @@ def tables(res: dict) -> str:
                 f"{r['within_2s']} | {_f(r['delay_median_s'])} / {_f(r['delay_p95_s'])} | "
                 f"{_pct(r['isolation_rate'])} |"
             )
-        a, n = d["all_fault_free_time"], d.get("none", {})
+        n = d.get("none", {})
         lines += [
             "",
-            f"Default detector: fault-free runs {n.get('runs')} x {FREE_DURATION:g} s, "
-            f"{n.get('false_alarm_runs')} with a false alarm; over all the cell's fault-free "
-            f"time ({a['monitored_h']:.1f} h) {a['false_alarm_runs']} false alarms = "
-            f"{_f(a['false_alarms_per_10h'])} per 10 h.",
+            f"Default detector: {n.get('runs')} fault-free runs of {FREE_DURATION:g} s, "
+            f"{n.get('false_alarm_runs')} with a false alarm in {n.get('monitored_h', 0):.2f} "
+            f"h monitored = {_f(n.get('false_alarms_per_10h'))} per 10 h. (With common random "
+            f"numbers a faulty run is its seed's fault-free run until the onset, so the runs "
+            f"declared before the onset are the same seeds in every fault.)",
             "",
         ]
     for key in [k for k in res if k == "goal" or k.startswith("seas|")]:
@@ -502,7 +510,7 @@ def tables(res: dict) -> str:
             f"**Goals, {title}** (p95 delay <= 2 s, isolation >= 95 %, <= 1 false alarm per"
             " 10 h; a missed run counts as an infinite delay: ∞ is more than 5 % missed)",
             "",
-            "| setting (h, gate, velocity noise) | false alarms per 10 h |"
+            "| setting (h, gate, velocity noise, arm time) | false alarms per 10 h |"
             " front 50 %: p95 / isolated | aft 50 %: p95 / isolated |"
             " surface 50 %: p95 / isolated | all three goals |",
             "|---|---|---|---|---|---|",
@@ -510,7 +518,7 @@ def tables(res: dict) -> str:
         for c, gs in cell["goals"].items():
             if not gs:
                 continue
-            h, gate, vn = CONFIGS[c]
+            h, gate, vn, arm = CONFIGS[c]
             fa = next(iter(gs.values()))["false_alarms_per_10h"]
             parts = []
             met = True

@@ -192,6 +192,6 @@ def test_fdi_study_quick(tmp_path):
     assert set(g) >= {"delay_met", "isolation_met", "false_alarms_met"}
     # every controller x detector cell of the paper's faults ran
     assert set(res["controllers"]["paper_aft"]) == {"baseline", "proposed"}
-    assert set(res["controllers"]["paper_aft"]["proposed"]) == {"ideal", "default", "v0.0001"}
+    assert set(res["controllers"]["paper_aft"]["proposed"]) == {"ideal", "default", "tuned"}
     assert "| aft_50 |" in (tmp_path / "fdi_tables.md").read_text() and "goal:" in out
     assert (tmp_path / "fdi.png").stat().st_size > 10_000
