@@ -15,10 +15,12 @@ The detection settings. The model-based detector (``ModelBasedDetector``: an EKF
 heave/pitch loop with the actuators' effectiveness as states, R from the sensor suite,
 a one-sided CUSUM on each normalised effectiveness residual, the physical gate
 ``min_change``, 0.5 s of confirmation) is judged at its defaults (h = 10, gate 0.2,
-velocity process noise 1e-6) and at the settings of three axes, one changed at a time:
-the CUSUM threshold h (THRESHOLDS), the gate (GATES) and the observer's velocity process
-noise (VELOCITY_NOISES: how much of the unmodelled wave force it lets the velocities
-absorb instead of the effectiveness). In the goal and seas parts the loop runs a detector
+velocity process noise 1e-6, armed at once) and at the settings of four axes, one changed
+at a time: the CUSUM threshold h (THRESHOLDS), the gate (GATES), the observer's velocity
+process noise (VELOCITY_NOISES: how much of the unmodelled wave force it lets the
+velocities absorb instead of the effectiveness) and the arm time (ARM_TIMES: the start-up
+transient of the dive is where the default's false alarms fall); and "tuned", the gate
+0.3 and the arm time 10 s together. In the goal and seas parts the loop runs a detector
 that never declares (its CUSUM threshold is the largest allowed), and every setting is
 replayed offline on the run's record (:func:`auvblocks.faults.detect_offline`, bit for
 bit the loop's detector up to its first declaration): the first declaration is all the
@@ -39,7 +41,7 @@ Three parts:
 ``controllers``
     The paper's two faults (aft thruster lost at 50 s, control surface lost at 25 s,
     300 s runs) with both controllers and, in the loop, the ideal detector of the paper
-    (delay 0) or a model-based one (default, and with velocity noise 1e-4), at sea state
+    (delay 0) or a model-based one (default, and "tuned"), at sea state
     2 with a 0.2 m/s current: how much of the proposed controller's advantage remains
     with a real detector.
 
