@@ -532,7 +532,7 @@ def tables(res: dict) -> str:
                 parts.append(f"{_f(x['delay_p95_s'])} s / {_pct(x['isolation_rate'])}")
                 met &= x["delay_met"] and x["isolation_met"] and x["false_alarms_met"]
             lines.append(
-                f"| {c} ({h:g}, {gate:g}, {vn:g}) | {_f(fa)} | "
+                f"| {c} ({h:g}, {gate:g}, {vn:g}, {arm:g} s) | {_f(fa)} | "
                 + " | ".join(parts)
                 + f" | {'met' if met else 'not met'} |"
             )
