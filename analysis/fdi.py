@@ -476,21 +476,28 @@ def _pct(v):
 def tables(res: dict) -> str:
     lines = []
     if "goal" in res:
+        for setting in ("default", "a20", "tuned"):
+            d = res["goal"]["settings"][setting]
+            h, gate, vn, arm = CONFIGS[setting]
+            lines += [
+                f"**{setting}** (h {h:g}, gate {gate:g}, velocity noise {vn:g}, armed at "
+                f"{arm:g} s), sea state 2, 0.2 m/s:",
+                "",
+                "| fault | runs | diverged | declared before onset | detected | within 2 s |"
+                " delay median / p95 (s) | correctly isolated |",
+                "|---|---|---|---|---|---|---|---|",
+            ]
+            for f in FAULTS:
+                if f == "none" or f not in d:
+                    continue
+                r = d[f]
+                lines.append(
+                    f"| {f} | {r['runs']} | {r['errors']} | {r['declared_before_onset']} | "
+                    f"{r['detected']} | {r['within_2s']} | {_f(r['delay_median_s'])} / "
+                    f"{_f(r['delay_p95_s'])} | {_pct(r['isolation_rate'])} |"
+                )
+            lines.append("")
         d = res["goal"]["settings"]["default"]
-        lines += [
-            "| fault | runs | declared before onset | detected | within 2 s |"
-            " delay median / p95 (s) | correctly isolated |",
-            "|---|---|---|---|---|---|---|",
-        ]
-        for f in FAULTS:
-            if f == "none" or f not in d:
-                continue
-            r = d[f]
-            lines.append(
-                f"| {f} | {r['runs']} | {r['declared_before_onset']} | {r['detected']} | "
-                f"{r['within_2s']} | {_f(r['delay_median_s'])} / {_f(r['delay_p95_s'])} | "
-                f"{_pct(r['isolation_rate'])} |"
-            )
         n = d.get("none", {})
         lines += [
             "",
@@ -612,14 +619,21 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--paper-seeds", type=int, default=100, help="seeds per controllers cell")
     p.add_argument("--workers", type=int, default=None, help="processes (default: cores)")
     p.add_argument("--out", type=Path, default=OUT)
+    p.add_argument(
+        "--summarise-only",
+        action="store_true",
+        help="run nothing: summarise the parts' tables already in --out",
+    )
     args = p.parse_args(argv)
+    if args.summarise_only:
+        args.parts = ""
     n = 2 if args.quick else args.n
     m = 2 if args.quick else args.paper_seeds
     args.out.mkdir(parents=True, exist_ok=True)
     dfs, cost = {}, {}
     workers = args.workers or os.cpu_count() or 1
     with ProcessPoolExecutor(max_workers=workers) as pool:
-        for part in args.parts.split(","):
+        for part in [x for x in args.parts.split(",") if x]:
             k = {"controllers": m, "seas": n if args.seas_seeds is None else args.seas_seeds}
             todo = cases(part, 2 if args.quick else k.get(part, n), args.quick)
             journal = args.out / f"fdi_{part}.jsonl"
@@ -660,6 +674,9 @@ def main(argv: list[str] | None = None) -> dict:
         if part not in dfs and f.exists() and not args.quick:
             dfs[part] = pd.read_csv(f)
     res = summarise(dfs)
+    old = args.out / "fdi.json"
+    if old.exists() and not args.quick:  # the cost of the parts run by earlier calls
+        cost = {**json.loads(old.read_text()).get("cost", {}), **cost}
     res["cost"] = cost
     res["run_settings"] = {
         "seeds": n,
